@@ -1,0 +1,1 @@
+"""Subcommands of `walker`; every public module here defines `register(subparsers)`."""

@@ -1,0 +1,49 @@
+"""`walker simulate`: run one simulation, print its metrics, optionally save the samples."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+from walker_core import simulate
+
+from ..cli import CommandError
+from ._common import add_param_arguments, format_table, params_from
+
+_UNITS = {
+    "mean_speed": "m/s", "max_speed": "m/s", "steps": "", "mean_step_duration": "s",
+    "mean_step_length": "m", "double_support_fraction": "", "flight_fraction": "",
+    "energy_drift": "J", "peak_vertical_force_leg_1": "body weights",
+    "peak_vertical_force_leg_2": "body weights", "end_time": "s",
+}  # fmt: skip
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("simulate", help="simulate the walker and print its metrics")
+    add_param_arguments(p)
+    p.add_argument("--duration", type=float, default=10.0, metavar="S", help="seconds (10)")
+    p.add_argument("--sample-dt", type=float, default=1e-3, metavar="S", help="seconds (0.001)")
+    p.add_argument("--out", type=Path, help="write the samples to .csv, .json or .npz")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.out is not None and args.out.suffix.lower() not in (".csv", ".json", ".npz"):
+        raise CommandError(f"--out: unknown extension {args.out.suffix!r}; use .csv, .json or .npz")
+    traj = simulate(params_from(args), duration=args.duration, sample_dt=args.sample_dt)
+    rows = [("status", traj.status, ""), ("gait", traj.gait, "")]
+    for name, value in traj.metrics.to_dict().items():
+        if isinstance(value, float) and math.isfinite(value):
+            text = f"{value:.6g}"
+        else:
+            text = "n/a" if value is None else str(value)
+        rows.append((name, text, _UNITS.get(name, "")))
+    print(format_table(rows, ("metric", "value", "unit")))
+    if args.out is not None:
+        try:
+            traj.save(args.out)
+        except OSError as exc:
+            raise CommandError(f"--out: cannot write {args.out}: {exc.strerror}") from exc
+        print(f"wrote {len(traj.t)} samples to {args.out}")
+    return 0

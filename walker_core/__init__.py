@@ -1,0 +1,42 @@
+"""walker_core: exact, fast simulation and gait analysis of the bipedal spring-mass walker.
+
+Public API::
+
+    from walker_core import WalkerParams, simulate
+    traj = simulate(WalkerParams(touchdown_angle=68.0, stiffness=10_000.0, energy=810.0), 100.0)
+"""
+
+from .params import PARAM_RANGES, WalkerParams
+from .simulate import simulate
+from .start import ASSIGNMENT_START, StartState
+from .trajectory import (
+    GAITS,
+    PHASE_NAMES,
+    STATUSES,
+    EnergySamples,
+    Event,
+    LegSamples,
+    Metrics,
+    SectionCrossings,
+    Trajectory,
+)
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "ASSIGNMENT_START",
+    "GAITS",
+    "PARAM_RANGES",
+    "PHASE_NAMES",
+    "STATUSES",
+    "EnergySamples",
+    "Event",
+    "LegSamples",
+    "Metrics",
+    "SectionCrossings",
+    "StartState",
+    "Trajectory",
+    "WalkerParams",
+    "__version__",
+    "simulate",
+]

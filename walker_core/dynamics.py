@@ -1,0 +1,51 @@
+"""Equations of motion and energy of the point mass on two massless leg springs (compiled).
+
+State s = [x, y, dx, dy] (m, m, m/s, m/s). `contact[i]` is 1 while leg i+1 stands on the ground
+with its foot at `feet[i]` (m). Packed parameters `par` = [m, l0, k, g, y_td, reach]
+(see `WalkerParams.as_array`). A leg in contact pushes with k*(l0 - l) along the leg.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+MASS, REST_LENGTH, STIFFNESS, GRAVITY, TOUCHDOWN_HEIGHT, TOUCHDOWN_REACH = range(6)
+
+
+@njit(cache=True, fastmath=False)
+def acceleration(s, feet, contact, par, out):
+    """Write ds/dt into `out` (length 4)."""
+    m = par[MASS]
+    l0 = par[REST_LENGTH]
+    k = par[STIFFNESS]
+    ax = 0.0
+    ay = -par[GRAVITY]
+    for i in range(2):
+        if contact[i]:
+            rx = s[0] - feet[i]
+            ry = s[1]
+            length = math.sqrt(rx * rx + ry * ry)
+            f = k * (l0 - length) / (m * length)
+            ax += f * rx
+            ay += f * ry
+    out[0] = s[2]
+    out[1] = s[3]
+    out[2] = ax
+    out[3] = ay
+
+
+@njit(cache=True)
+def total_energy(s, feet, contact, par):
+    """Kinetic + gravitational + spring energy of compressed legs in contact, J."""
+    m = par[MASS]
+    l0 = par[REST_LENGTH]
+    k = par[STIFFNESS]
+    e = 0.5 * m * (s[2] * s[2] + s[3] * s[3]) + m * par[GRAVITY] * s[1]
+    for i in range(2):
+        if contact[i]:
+            rx = s[0] - feet[i]
+            compression = l0 - math.sqrt(rx * rx + s[1] * s[1])
+            e += 0.5 * k * compression * compression
+    return e

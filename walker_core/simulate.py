@@ -1,0 +1,205 @@
+"""`simulate`: run the compiled hybrid integrator and assemble a `Trajectory`."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import _engine as eng
+from . import _samples
+from .limits import MAX_DURATION, MAX_SAMPLES, MAX_TOLERANCE, MIN_SAMPLE_DT, MIN_TOLERANCE
+from .params import WalkerParams, check_finite
+from .start import ASSIGNMENT_START, StartState
+from .trajectory import (
+    PHASE_NAMES,
+    EnergySamples,
+    Event,
+    LegSamples,
+    Metrics,
+    SectionCrossings,
+    Trajectory,
+)
+
+DEFAULT_RTOL = 1e-12
+DEFAULT_ATOL = 1e-12
+MAX_STEP = 0.02  # s, cap on the integrator step (events are also checked inside each step)
+
+_STATUS_NAMES = {
+    eng.STATUS_COMPLETED: "completed",
+    eng.STATUS_FELL: "fell",
+    eng.STATUS_REVERSED: "reversed",
+    eng.STATUS_EVENT_LIMIT: "event_limit",
+    eng.STATUS_INTEGRATION_FAILED: "integration_failed",
+}
+
+
+def check_range(name: str, value: object, low: float, high: float, unit: str) -> float:
+    """Finite float in [low, high], else ValueError naming the field and the range."""
+    value = check_finite(name, value)
+    if not low <= value <= high:
+        raise ValueError(
+            f"{name} = {value:g} {unit} is out of range: need {low:g} <= {name} <= {high:g}"
+        )
+    return value
+
+
+def event_capacity(duration: float, params: WalkerParams) -> int:
+    """Room for events: generous for any gait (stance lasts at least ~ sqrt(m/k) / 2)."""
+    stance = math.sqrt(params.mass / params.stiffness)
+    return int(min(50_000_000, 1000 + 8.0 * duration / stance))
+
+
+def simulate(
+    params: WalkerParams,
+    duration: float = 10.0,
+    sample_dt: float = 1e-3,
+    start: StartState | None = None,
+    *,
+    rtol: float = DEFAULT_RTOL,
+    atol: float = DEFAULT_ATOL,
+) -> Trajectory:
+    """Simulate the walker for `duration` seconds, sampled every `sample_dt` seconds.
+
+    A fall, a reversal or another failure ends the run early and is reported in `status`;
+    invalid arguments raise ValueError naming the argument and its allowed range.
+    """
+    if not isinstance(params, WalkerParams):
+        raise ValueError(f"params must be a WalkerParams, got {type(params).__name__}")
+    start = ASSIGNMENT_START if start is None else start
+    if not isinstance(start, StartState):
+        raise ValueError(f"start must be a StartState or None, got {type(start).__name__}")
+    duration = check_range("duration", duration, 0.0, MAX_DURATION, "s")
+    if duration <= 0.0:
+        raise ValueError(
+            f"duration = {duration:g} s is out of range: need 0 < duration <= {MAX_DURATION:g}"
+        )
+    sample_dt = check_range(
+        "sample_dt", sample_dt, MIN_SAMPLE_DT, max(duration, MIN_SAMPLE_DT), "s"
+    )
+    rtol = check_range("rtol", rtol, MIN_TOLERANCE, MAX_TOLERANCE, "")
+    atol = check_range("atol", atol, MIN_TOLERANCE, MAX_TOLERANCE, "")
+    n_samples = int(math.floor(duration / sample_dt * (1.0 + 1e-12))) + 1
+    if n_samples > MAX_SAMPLES:
+        raise ValueError(
+            f"duration / sample_dt asks for {n_samples} samples; at most {MAX_SAMPLES} are allowed "
+            f"(increase sample_dt or shorten duration)"
+        )
+    state, feet, contact, next_leg = start.packed(params)
+    par = params.as_array()
+
+    raw = _run(state, feet, contact, next_leg, par, duration, sample_dt, n_samples, rtol, atol,
+               event_capacity(duration, params))  # fmt: skip
+    return _assemble(params, start, duration, sample_dt, raw)
+
+
+def _run(state, feet, contact, next_leg, par, duration, sample_dt, n_samples, rtol, atol, cap):
+    samples = np.empty((4, n_samples))
+    sample_contact = np.empty((2, n_samples), dtype=np.int8)
+    sample_feet = np.empty((2, n_samples))
+    ev_t = np.empty(cap)
+    ev_kind = np.empty(cap, dtype=np.int8)
+    ev_leg = np.empty(cap, dtype=np.int8)
+    ev_foot = np.empty(cap)
+    ev_state = np.empty((cap, 4))
+    sec_t = np.empty(cap)
+    sec_state = np.empty((cap, 4))
+    sec_foot = np.empty(cap)
+    sec_leg = np.empty(cap, dtype=np.int8)
+    phase_time = np.zeros(3)
+    final = np.empty(9)
+    status, t_end, n_ev, n_sec, n_written = eng.run(
+        state, feet, contact, next_leg, par, duration, sample_dt,
+        samples, sample_contact, sample_feet,
+        ev_t, ev_kind, ev_leg, ev_foot, ev_state,
+        eng.SECTION_VLO, 0, sec_t, sec_state, sec_foot, sec_leg,
+        phase_time, final, rtol, atol, MAX_STEP, 2_000_000_000,
+    )  # fmt: skip
+    return {
+        "status": int(status),
+        "t_end": float(t_end),
+        "samples": samples[:, :n_written],
+        "contact": sample_contact[:, :n_written],
+        "feet": sample_feet[:, :n_written],
+        "events": (ev_t[:n_ev], ev_kind[:n_ev], ev_leg[:n_ev], ev_foot[:n_ev], ev_state[:n_ev]),
+        "sections": (sec_t[:n_sec], sec_state[:n_sec], sec_leg[:n_sec]),
+        "phase_time": phase_time,
+        "final": final,
+    }
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a = np.ascontiguousarray(a)
+    a.setflags(write=False)
+    return a
+
+
+def _assemble(params, start, duration, sample_dt, raw) -> Trajectory:
+    s = raw["samples"]
+    contact = raw["contact"]
+    n = s.shape[1]
+    block = np.empty((_samples.N_ROWS, n))
+    _samples.derive(s, contact, raw["feet"], params.as_array(), block)
+    block.setflags(write=False)
+    t = _frozen(np.arange(n) * sample_dt)
+    x, y, dx, dy = (_frozen(s[j]) for j in range(4))
+    on = contact.astype(bool)
+    legs = [LegSamples(i + 1, block[5 * i], _frozen(on[i]), *block[5 * i + 1 : 5 * i + 5])
+            for i in range(2)]  # fmt: skip
+    energy = EnergySamples(*block[_samples.KINETIC : _samples.TOTAL + 1])
+    total = energy.total
+    phase = _frozen(contact[0] + contact[1])
+
+    ev_t, ev_kind, ev_leg, ev_foot, ev_state = raw["events"]
+    kinds = ["touchdown" if kind == eng.KIND_TOUCHDOWN else "takeoff" for kind in ev_kind.tolist()]
+    events = tuple(
+        map(Event, ev_t.tolist(), kinds, ev_leg.tolist(), ev_foot.tolist(), *ev_state.T.tolist())
+    )
+    sec_t, sec_state, sec_leg = raw["sections"]
+    vlo = SectionCrossings(
+        _frozen(sec_t.copy()), *(_frozen(sec_state[:, j].copy()) for j in range(4)),
+        _frozen(sec_leg.copy()),
+    )  # fmt: skip
+
+    t_end = raw["t_end"]
+    final_x = raw["final"][0]
+    touchdowns = [e for e in events if e.kind == "touchdown"]
+    td_t = np.array([e.t for e in touchdowns])
+    td_foot = np.array([e.foot_x for e in touchdowns])
+    pt = raw["phase_time"]
+    total_time = max(t_end, 1e-300)
+    bw = params.body_weight
+    metrics = Metrics(
+        mean_speed=float((final_x - start.x) / t_end) if t_end > 0 else float(dx[0]),
+        max_speed=float(dx.max()),
+        steps=len(touchdowns),
+        mean_step_duration=float(np.diff(td_t).mean()) if len(td_t) > 1 else math.nan,
+        mean_step_length=float(np.diff(td_foot).mean()) if len(td_t) > 1 else math.nan,
+        double_support_fraction=float(pt[2] / total_time),
+        flight_fraction=float(pt[0] / total_time),
+        energy_drift=float(np.abs(total - total[0]).max()),
+        peak_vertical_force_leg_1=float(legs[0].force_y.max() / bw),
+        peak_vertical_force_leg_2=float(legs[1].force_y.max() / bw),
+        end_time=t_end,
+    )
+    return Trajectory(
+        params=params, start=start, duration=duration, sample_dt=sample_dt,
+        t=t, x=x, y=y, dx=dx, dy=dy,
+        legs=(legs[0], legs[1]), energy=energy, phase=phase, events=events, vlo=vlo,
+        status=_STATUS_NAMES[raw["status"]], gait=classify_gait(pt, len(touchdowns)),
+        metrics=metrics,
+    )  # fmt: skip
+
+
+def classify_gait(phase_time: np.ndarray, touchdowns: int) -> str:
+    """walking: single/double support only; running: flight, no double support; mixed: both;
+    none: no touchdown happened."""
+    if touchdowns == 0:
+        return "none"
+    flight, double = phase_time[0] > 0.0, phase_time[2] > 0.0
+    if flight and double:
+        return "mixed"
+    return "running" if flight else "walking"
+
+
+__all__ = ["simulate", "classify_gait", "PHASE_NAMES"]
