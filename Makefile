@@ -11,7 +11,7 @@ $(BIN)/python:
 	$(BIN)/python -m pip install -q --upgrade pip
 
 $(STAMP): $(BIN)/python pyproject.toml
-	$(BIN)/python -m pip install -q -e '.[server,test]'
+	$(BIN)/python -m pip install -q -e '.[server,dask,test]'
 	touch $(STAMP)
 
 run: $(STAMP)

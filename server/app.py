@@ -1,0 +1,40 @@
+"""The FastAPI application: one port for the REST API (`server.api`) and the dashboard
+(`server.dashboard`: static web UI and the relayed viser scene). No physics here.
+
+Each part contributes `mount(app)` (routes) and `lifespan(app)` (an async context manager that
+owns its pools, background tasks and servers).
+"""
+
+from __future__ import annotations
+
+from collections.abc import AsyncIterator
+from contextlib import AsyncExitStack, asynccontextmanager
+
+from fastapi import FastAPI
+
+import walker_core
+
+from . import api, dashboard
+
+
+def create_app() -> FastAPI:
+    """A new application instance (tests create one each; `walker serve` runs one)."""
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        async with AsyncExitStack() as stack:
+            await stack.enter_async_context(api.lifespan(app))
+            await stack.enter_async_context(dashboard.lifespan(app))
+            yield
+
+    app = FastAPI(
+        title="Spring-mass walker",
+        version=walker_core.__version__,
+        description="Simulate and analyse the bipedal spring-mass walking model.",
+        lifespan=lifespan,
+        docs_url=None,
+        redoc_url=None,
+    )
+    api.mount(app)
+    dashboard.mount(app)
+    return app
