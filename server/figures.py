@@ -1,0 +1,351 @@
+"""The assignment's figures as plain-dict Plotly figures: THE one place that knows what each is.
+
+Stable interface (the dashboard and the report generator both use it)::
+
+    build_figures(traj, gaits=None, convergence=None, max_points=None) -> dict[str, dict]
+    stability_map_figure(stability_map, marker=None) -> dict
+
+`build_figures` returns one figure per key, each a plain dict `{"data": [...], "layout": {...}}`
+that `plotly.graph_objects.Figure(fig)`, `plotly.io.to_json` and plotly.js all accept. Array
+values are numpy arrays (encode with orjson's OPT_SERIALIZE_NUMPY or plotly.io; NaN becomes null).
+
+- "fig3": trajectory y(x) above the horizontal and the vertical spring force of each leg over
+  time (leg 1 red, leg 2 black, as in the assignment's Figure 3);
+- "fig4": forward speed dx(t) with its mean and maximum marked;
+- "fig5" / "fig6": total horizontal / vertical spring force over time;
+- "fig7": phase plot dy against y, the limit cycle highlighted and the periodic gait's VLO
+  point marked (from `gaits` and `convergence` when given, otherwise the run's last step);
+- "fig8": kinetic, potential (gravitational + spring) and total energy over time;
+- "fig9": deviation of kinetic and potential energy from their means over one step (the run's
+  last complete step, touchdown to touchdown).
+
+`gaits` is a sequence of `walker_core.PeriodicGait` (y, dy, stable, spectral_radius, trajectory)
+and `convergence` a `walker_core.GaitConvergence` (gait_index, converged_after_steps), both
+optional. `max_points` thins every time series to at most that many samples (None: all).
+
+Every layout carries `meta.cursor`: how a time cursor is drawn on that figure, a list of
+`{"axis": "x2", "kind": "time" | "position"}` ("position": the axis is the mass's x in m);
+"fig7" has `{"kind": "phase"}` (a moving (y, dy) point). The dashboard reads it; others ignore it.
+
+`stability_map_figure` draws a heat map of the smallest spectral radius over the map's plane
+(touchdown angle x stiffness in kN/m, or x energy), the stable cells (radius < 1) shaded green
+and outlined, and `marker=(x, y)` (same units as the axes) as a star.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+LEG_COLOURS = {1: "#d62728", 2: "#000000"}  # leg 1 red, leg 2 black (assignment Figure 3)
+MASS_COLOUR = "#1f77b4"
+TOTAL_COLOUR = "#2ca02c"
+FONT = {"family": "Inter, system-ui, sans-serif", "size": 12}
+
+
+def _base_layout(title: str, **extra: Any) -> dict:
+    layout = {
+        "title": {"text": title, "x": 0.01, "xanchor": "left", "font": {"size": 14}},
+        "font": FONT,
+        "margin": {"l": 60, "r": 16, "t": 40, "b": 44},
+        "legend": {"orientation": "h", "x": 1, "xanchor": "right", "y": 1.02, "yanchor": "bottom"},
+        "hovermode": "closest",
+        "uirevision": "keep",
+        "paper_bgcolor": "white",
+        "plot_bgcolor": "white",
+    }
+    layout.update(extra)
+    return layout
+
+
+def _axis(title: str, **extra: Any) -> dict:
+    axis = {
+        "title": {"text": title},
+        "showline": True,
+        "linecolor": "#444",
+        "mirror": True,
+        "gridcolor": "#e6e6e6",
+        "zeroline": False,
+        "ticks": "outside",
+    }
+    axis.update(extra)
+    return axis
+
+
+def _line(x, y, name: str, colour: str, width: float = 1.6, **extra: Any) -> dict:
+    trace = {
+        "type": "scatter",
+        "mode": "lines",
+        "x": x,
+        "y": y,
+        "name": name,
+        "line": {"color": colour, "width": width},
+    }
+    trace.update(extra)
+    return trace
+
+
+class _Thin:
+    """Takes every k-th sample so a series has at most max_points; returns contiguous copies."""
+
+    def __init__(self, n: int, max_points: int | None):
+        step = 1 if max_points is None or n <= max_points else int(np.ceil(n / max_points))
+        self.slice = slice(None, None, step)
+
+    def __getitem__(self, values) -> np.ndarray:
+        return np.ascontiguousarray(np.asarray(values)[self.slice], dtype=float)
+
+
+def _status_note(traj) -> str:
+    if traj.status == "completed":
+        return ""
+    end = traj.metrics.end_time
+    return f"  ({traj.status} at t = {end:.2f} s after {traj.metrics.steps} steps)"
+
+
+def _touchdowns(traj) -> list:
+    return [e for e in traj.events if e.kind == "touchdown"]
+
+
+def build_figures(traj, gaits=None, convergence=None, max_points: int | None = None) -> dict:
+    """The assignment's Figures 3-9 for one run, as plain-dict Plotly figures (see module doc)."""
+    s = _Thin(len(traj.t), max_points)
+    t = s[traj.t]
+    legs = traj.legs
+    note = _status_note(traj)
+    figs = {
+        "fig3": _fig3(traj, s, t, legs, note),
+        "fig4": _fig4(traj, s, t, note),
+        "fig5": _single_force(t, sum(s[leg.force_x] for leg in legs), "horizontal",
+                              "Figure 5: total horizontal spring force" + note),
+        "fig6": _single_force(t, sum(s[leg.force_y] for leg in legs), "vertical",
+                              "Figure 6: total vertical spring force" + note),
+        "fig7": _fig7(traj, s, gaits, convergence, note),
+        "fig8": _fig8(traj, s, t, note),
+        "fig9": _fig9(traj),
+    }  # fmt: skip
+    return figs
+
+
+def _fig3(traj, s, t, legs, note: str) -> dict:
+    data = [_line(s[traj.x], s[traj.y], "mass path", MASS_COLOUR, xaxis="x", yaxis="y",
+                  legendgroup="mass", customdata=t)]  # fmt: skip
+    for leg in legs:
+        colour = LEG_COLOURS[leg.leg]
+        tds = [e for e in _touchdowns(traj) if e.leg == leg.leg]
+        if tds:
+            data.append({
+                "type": "scatter", "mode": "markers", "xaxis": "x", "yaxis": "y",
+                "x": np.array([e.x for e in tds]), "y": np.array([e.y for e in tds]),
+                "customdata": np.array([e.t for e in tds]),
+                "name": f"touchdown leg {leg.leg}", "showlegend": False,
+                "marker": {"color": colour, "size": 6, "symbol": "triangle-down"},
+            })  # fmt: skip
+        for axis, comp in (("2", "force_x"), ("3", "force_y")):
+            data.append(_line(t, s[getattr(leg, comp)], f"leg {leg.leg}", colour,
+                              xaxis=f"x{axis}", yaxis=f"y{axis}", legendgroup=f"leg{leg.leg}",
+                              showlegend=axis == "2"))  # fmt: skip
+    layout = _base_layout(
+        "Figure 3: trajectory and spring force of each leg" + note,
+        xaxis=_axis("x (m)", anchor="y"),
+        yaxis=_axis("y (m)", domain=[0.70, 1.0], anchor="x"),
+        xaxis2=_axis("", anchor="y2", matches="x3", showticklabels=False),
+        yaxis2=_axis("horizontal force (N)", domain=[0.36, 0.62], anchor="x2"),
+        xaxis3=_axis("t (s)", anchor="y3"),
+        yaxis3=_axis("vertical force (N)", domain=[0.0, 0.28], anchor="x3"),
+        meta={"cursor": [{"axis": "x", "kind": "position"}, {"axis": "x2", "kind": "time"},
+                         {"axis": "x3", "kind": "time"}]},
+    )  # fmt: skip
+    layout["margin"] = {"l": 64, "r": 16, "t": 40, "b": 40}
+    return {"data": data, "layout": layout}
+
+
+def _fig4(traj, s, t, note: str) -> dict:
+    m = traj.metrics
+    dx = s[traj.dx]
+    data = [_line(t, dx, "dx", MASS_COLOUR)]
+    if np.isfinite(m.mean_speed):
+        data.append(_line([t[0], t[-1]], [m.mean_speed, m.mean_speed],
+                          f"mean {m.mean_speed:.4f} m/s", "#ff7f0e",
+                          line={"color": "#ff7f0e", "width": 1.4, "dash": "dash"}))  # fmt: skip
+    if np.isfinite(m.max_speed) and len(traj.dx):
+        i = int(np.argmax(traj.dx))
+        data.append({"type": "scatter", "mode": "markers", "x": [float(traj.t[i])],
+                     "y": [float(traj.dx[i])], "name": f"max {m.max_speed:.4f} m/s",
+                     "marker": {"color": "#9467bd", "size": 9, "symbol": "diamond"}})  # fmt: skip
+    layout = _base_layout(
+        "Figure 4: forward speed" + note,
+        xaxis=_axis("t (s)"),
+        yaxis=_axis("dx (m/s)"),
+        meta={"cursor": [{"axis": "x", "kind": "time"}]},
+    )
+    return {"data": data, "layout": layout}
+
+
+def _single_force(t, force, direction: str, title: str) -> dict:
+    return {
+        "data": [_line(t, force, f"total {direction} force", MASS_COLOUR)],
+        "layout": _base_layout(
+            title,
+            xaxis=_axis("t (s)"),
+            yaxis=_axis(f"{direction} force (N)"),
+            showlegend=False,
+            meta={"cursor": [{"axis": "x", "kind": "time"}]},
+        ),
+    }
+
+
+def _last_step_window(traj) -> tuple[int, int]:
+    """Sample index range [i0, i1] of the run's last complete step (touchdown to touchdown)."""
+    tds = _touchdowns(traj)
+    n = len(traj.t)
+    if len(tds) < 2:
+        return 0, n - 1
+    dt = traj.sample_dt
+    i0 = int(np.ceil(tds[-2].t / dt))
+    i1 = min(int(np.floor(tds[-1].t / dt)), n - 1)
+    if i1 - i0 < 2:
+        return 0, n - 1
+    return i0, i1
+
+
+def _fig7(traj, s, gaits, convergence, note: str) -> dict:
+    data = [_line(s[traj.y], s[traj.dy], "run", "#9ecae1", 1.0, customdata=s[traj.t])]
+    gait = None
+    if gaits and convergence is not None and getattr(convergence, "gait_index", None) is not None:
+        gait = gaits[convergence.gait_index]
+    if gait is not None and getattr(gait, "trajectory", None) is not None:
+        g = gait.trajectory
+        after = getattr(convergence, "converged_after_steps", None)
+        label = "limit cycle (periodic gait" + (f", reached after {after} steps)" if after else ")")
+        data.append(_line(g.y, g.dy, label, LEG_COLOURS[1], 2.6))
+    else:
+        i0, i1 = _last_step_window(traj)
+        if traj.status == "completed" and len(_touchdowns(traj)) >= 2:
+            data.append(_line(traj.y[i0 : i1 + 1], traj.dy[i0 : i1 + 1], "last step of the run",
+                              LEG_COLOURS[1], 2.6, customdata=traj.t[i0 : i1 + 1]))  # fmt: skip
+    for k, g in enumerate(gaits or []):
+        chosen = g is gait
+        data.append({
+            "type": "scatter", "mode": "markers", "x": [float(g.y)], "y": [float(g.dy)],
+            "name": (f"VLO of gait {k + 1}: rho = {float(g.spectral_radius):.3f}"
+                     + (" (stable)" if g.stable else " (unstable)")),
+            "marker": {"size": 12 if chosen else 9, "symbol": "star" if chosen else "circle-open",
+                       "color": "#2ca02c" if g.stable else "#7f7f7f",
+                       "line": {"width": 1.5, "color": "#000"}},
+        })  # fmt: skip
+    if not gaits and len(traj.vlo.t):
+        data.append({"type": "scatter", "mode": "markers", "x": traj.vlo.y[-1:],
+                     "y": traj.vlo.dy[-1:], "name": "last VLO state of the run",
+                     "marker": {"size": 10, "symbol": "star", "color": "#2ca02c",
+                                "line": {"width": 1, "color": "#000"}}})  # fmt: skip
+    layout = _base_layout(
+        "Figure 7: phase plot and limit cycle" + note,
+        xaxis=_axis("y (m)"),
+        yaxis=_axis("dy (m/s)"),
+        meta={"cursor": [{"kind": "phase"}]},
+    )
+    return {"data": data, "layout": layout}
+
+
+def _fig8(traj, s, t, note: str) -> dict:
+    e = traj.energy
+    potential = s[e.gravitational] + s[e.spring]
+    data = [
+        _line(t, s[e.kinetic], "kinetic", "#1f77b4"),
+        _line(t, potential, "potential (gravitational + spring)", "#ff7f0e"),
+        _line(t, s[e.total], "total", TOTAL_COLOUR, 2.0),
+    ]
+    layout = _base_layout(
+        "Figure 8: energy" + note,
+        xaxis=_axis("t (s)"),
+        yaxis=_axis("energy (J)"),
+        meta={"cursor": [{"axis": "x", "kind": "time"}]},
+    )
+    return {"data": data, "layout": layout}
+
+
+def _fig9(traj) -> dict:
+    i0, i1 = _last_step_window(traj)
+    w = slice(i0, i1 + 1)
+    e = traj.energy
+    kinetic = np.asarray(e.kinetic[w])
+    potential = np.asarray(e.gravitational[w]) + np.asarray(e.spring[w])
+    t = np.asarray(traj.t[w])
+    data = [
+        _line(t, kinetic - kinetic.mean(), "kinetic - mean", "#1f77b4"),
+        _line(t, potential - potential.mean(), "potential - mean", "#ff7f0e"),
+    ]
+    span = f"t = {t[0]:.2f} to {t[-1]:.2f} s" if len(t) else "no samples"
+    layout = _base_layout(
+        f"Figure 9: energy deviation from the mean over one step ({span})",
+        xaxis=_axis("t (s)"),
+        yaxis=_axis("deviation (J)"),
+        meta={"cursor": [{"axis": "x", "kind": "time"}]},
+    )
+    return {"data": data, "layout": layout}
+
+
+def _map_axis(m, which: str) -> tuple[np.ndarray, str, float]:
+    """Axis values, label and scale of the stability map's x or y axis."""
+    values = np.asarray(getattr(m, f"{which}_values"), dtype=float)
+    name = getattr(m, f"{which}_name", None) or ("touchdown_angle" if which == "x" else "stiffness")
+    if name == "stiffness":
+        return values / 1000.0, "stiffness (kN/m)", 1000.0
+    if name == "touchdown_angle":
+        return values, "touchdown angle (deg)", 1.0
+    if name == "energy":
+        return values, "energy (J)", 1.0
+    return values, name, 1.0
+
+
+def stability_map_figure(stability_map, marker: Sequence[float] | None = None) -> dict:
+    """Heat map of the spectral radius over the map's plane, stable cells marked (module doc)."""
+    m = stability_map
+    x, x_label, _ = _map_axis(m, "x")
+    y, y_label, _ = _map_axis(m, "y")
+    rho = np.asarray(m.spectral_radius, dtype=float)
+    if rho.shape == (len(x), len(y)) and rho.shape != (len(y), len(x)):
+        rho = rho.T  # stored [x, y]: plotly wants z[row = y][column = x]
+    stable = np.where(np.isfinite(rho) & (rho < 1.0), 1.0, np.nan)
+    energy = getattr(m, "energy", None)
+    title = "Stability map: smallest spectral radius of the periodic walking gaits"
+    if energy is not None and np.isscalar(energy):
+        title += f" at E = {float(energy):g} J"
+    data = [
+        {
+            "type": "heatmap", "x": x, "y": y, "z": np.minimum(rho, 2.0), "zmin": 0.0, "zmax": 2.0,
+            "colorscale": "Viridis", "reversescale": True, "name": "spectral radius",
+            "colorbar": {"title": {"text": "rho (clipped at 2)"}, "len": 0.9},
+            "customdata": rho,
+            "hovertemplate": f"{x_label} %{{x}}<br>{y_label} %{{y}}<br>"
+                             "rho %{customdata:.3f}<extra></extra>",
+        },
+        {
+            "type": "heatmap", "x": x, "y": y, "z": stable, "zmin": 0, "zmax": 1,
+            "colorscale": [[0, "rgba(44,160,44,0.55)"], [1, "rgba(44,160,44,0.55)"]],
+            "showscale": False, "name": "stable (rho < 1)", "hoverinfo": "skip",
+        },
+        {
+            "type": "contour", "x": x, "y": y, "z": rho, "showscale": False,
+            "contours": {"start": 1.0, "end": 1.0, "size": 1.0, "coloring": "none"},
+            "line": {"color": "#1a7f1a", "width": 2.5}, "name": "rho = 1", "hoverinfo": "skip",
+        },
+    ]  # fmt: skip
+    if marker is not None:
+        data.append({
+            "type": "scatter", "mode": "markers", "x": [float(marker[0])], "y": [float(marker[1])],
+            "name": "current parameters",
+            "marker": {"symbol": "star", "size": 16, "color": "#d62728",
+                       "line": {"width": 1.5, "color": "white"}},
+        })  # fmt: skip
+    layout = _base_layout(
+        title,
+        xaxis=_axis(x_label),
+        yaxis=_axis(y_label),
+        showlegend=True,
+        meta={"stable_cells": int(np.isfinite(stable).sum()), "cells": int(rho.size)},
+    )
+    return {"data": data, "layout": layout}
