@@ -71,11 +71,13 @@ class StartState:
                 )
         potential = params.mass * params.gravity * self.y + self.spring_energy(params)
         kinetic = params.energy - potential - 0.5 * params.mass * self.dy**2
+        if -1e-12 * max(1.0, abs(params.energy)) <= kinetic < 0.0:
+            kinetic = 0.0  # rounding: the energy exactly balances the potential
         if kinetic < 0.0:
             need = potential + 0.5 * params.mass * self.dy**2
             raise ValueError(
-                f"energy = {params.energy:g} J is too low for this start: the position and dy "
-                f"alone hold {need:.6g} J, so need energy >= {need:.6g} J"
+                f"energy = {params.energy:.10g} J is too low for this start: the position and dy "
+                f"alone hold {need:.10g} J, so need energy >= {need:.10g} J"
             )
         return math.sqrt(2.0 * kinetic / params.mass)
 
