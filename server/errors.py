@@ -1,0 +1,147 @@
+"""Every error the API returns is a 4xx `ErrorResponse` naming the field and its allowed range:
+handlers for request validation, `ValueError`s from `walker_core`, HTTP errors, and a pure-ASGI
+guard on `/api/` requests (body size -> 413, content type -> 415)."""
+
+from __future__ import annotations
+
+import re
+from typing import Any
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
+
+from .encoding import ORJSONResponse, dumps
+from .limits import MAX_BODY_BYTES
+from .schemas import ALLOWED
+
+_LEADING_FIELD = re.compile(r"^([a-z_][a-z0-9_.]*)(?=[ :])")
+
+
+def error_body(detail: str, errors: list[dict[str, str]] | None = None) -> dict[str, Any]:
+    return {"detail": detail, "errors": errors or []}
+
+
+def _field_error(err: dict[str, Any]) -> dict[str, str]:
+    loc = [str(p) for p in err.get("loc", ()) if p not in ("body", "query", "path")]
+    kind = err.get("type", "value_error")
+    msg = str(err.get("msg", "invalid value"))
+    if kind == "json_invalid":
+        ctx = err.get("ctx") or {}
+        where = f" at position {loc[-1]}" if loc else ""
+        return {"field": "", "type": kind,
+                "message": f"malformed JSON{where}: {ctx.get('error', msg)}"}  # fmt: skip
+    msg = msg.removeprefix("Value error, ")
+    field = ".".join(loc)
+    if not field and kind in ("model_attributes_type", "dict_type", "model_type"):
+        return {"field": "", "type": kind, "message": "request body: must be a JSON object"}
+    if not field:
+        m = _LEADING_FIELD.match(msg)
+        field = m.group(1) if m else ""
+        return {"field": field, "type": kind, "message": msg}
+    name = loc[-1]
+    if kind == "extra_forbidden":
+        message = f"{field}: unknown field"
+    elif kind == "missing":
+        message = f"{field}: required"
+    else:
+        message = f"{field}: {msg[0].lower() + msg[1:]}"
+        if "input" in err and not isinstance(err["input"], dict | list):
+            message += f" (got {err['input']!r})"
+    if name in ALLOWED and kind != "extra_forbidden":
+        message += f"; allowed: {ALLOWED[name]}"
+    return {"field": field, "type": kind, "message": message}
+
+
+async def _validation_error(_: Request, exc: RequestValidationError) -> ORJSONResponse:
+    errors = [_field_error(e) for e in exc.errors()]
+    detail = "; ".join(e["message"] for e in errors) or "invalid request"
+    return ORJSONResponse(error_body(detail, errors), status_code=422)
+
+
+async def _value_error(_: Request, exc: ValueError) -> ORJSONResponse:
+    """A ValueError from walker_core: its message names the field (e.g. 'energy = ... too low')."""
+    msg = str(exc)
+    m = _LEADING_FIELD.match(msg)
+    field = m.group(1) if m else ""
+    return ORJSONResponse(
+        error_body(msg, [{"field": field, "type": "value_error", "message": msg}]), status_code=422
+    )
+
+
+async def _http_error(_: Request, exc: StarletteHTTPException) -> ORJSONResponse:
+    return ORJSONResponse(
+        error_body(str(exc.detail)), status_code=exc.status_code, headers=exc.headers
+    )
+
+
+def install_handlers(app: FastAPI) -> None:
+    app.add_exception_handler(RequestValidationError, _validation_error)
+    app.add_exception_handler(ValueError, _value_error)
+    app.add_exception_handler(StarletteHTTPException, _http_error)
+    app.add_middleware(RequestGuard)
+
+
+class RequestGuard:
+    """For requests under /api/ with a body: 415 unless the content type is JSON, 413 if the body
+    is larger than MAX_BODY_BYTES. The checked body is replayed to the app."""
+
+    def __init__(self, app: ASGIApp, max_bytes: int = MAX_BODY_BYTES) -> None:
+        self.app = app
+        self.max_bytes = max_bytes
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if (
+            scope["type"] != "http"
+            or not scope["path"].startswith("/api/")
+            or scope["method"] not in ("POST", "PUT", "PATCH")
+        ):
+            await self.app(scope, receive, send)
+            return
+        headers = {k.decode("latin-1").lower(): v.decode("latin-1") for k, v in scope["headers"]}
+        media = headers.get("content-type", "").split(";")[0].strip().lower()
+        if media != "application/json":
+            got = f"got {media!r}" if media else "none was given"
+            await _send_error(send, 415, f"Content-Type must be application/json; {got}")
+            return
+        length = headers.get("content-length")
+        if length is not None and length.isdigit() and int(length) > self.max_bytes:
+            await _send_error(send, 413, self._too_large(int(length)))
+            return
+        chunks: list[bytes] = []
+        size = 0
+        while True:
+            message = await receive()
+            if message["type"] == "http.disconnect":
+                return
+            chunk = message.get("body", b"")
+            size += len(chunk)
+            if size > self.max_bytes:
+                await _send_error(send, 413, self._too_large(size))
+                return
+            chunks.append(chunk)
+            if not message.get("more_body", False):
+                break
+        body = b"".join(chunks)
+        replayed = False
+
+        async def replay() -> Message:
+            nonlocal replayed
+            if not replayed:
+                replayed = True
+                return {"type": "http.request", "body": body, "more_body": False}
+            return await receive()
+
+        await self.app(scope, replay, send)
+
+    def _too_large(self, size: int) -> str:
+        return f"request body: {size} bytes is too large; at most {self.max_bytes} bytes"
+
+
+async def _send_error(send: Send, status: int, detail: str) -> None:
+    body = dumps(error_body(detail))
+    await send({"type": "http.response.start", "status": status,
+                "headers": [(b"content-type", b"application/json"),
+                            (b"content-length", str(len(body)).encode())]})  # fmt: skip
+    await send({"type": "http.response.body", "body": body})
