@@ -1,0 +1,62 @@
+"""`walker serve`: run the REST API and the dashboard with uvicorn."""
+
+from __future__ import annotations
+
+import argparse
+
+from ..cli import CommandError
+
+LOG_LEVELS = ("critical", "error", "warning", "info", "debug", "trace")
+
+
+def _port(text: str) -> int:
+    try:
+        port = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid port {text!r}: need an integer") from None
+    if not 0 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"port {port} is out of range: need 0 <= port <= 65535")
+    return port
+
+
+def _workers(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid workers {text!r}: need an integer") from None
+    if not 1 <= n <= 64:
+        raise argparse.ArgumentTypeError(f"workers = {n} is out of range: need 1 <= workers <= 64")
+    return n
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("serve", help="serve the REST API and the dashboard (uvicorn)")
+    p.add_argument("--host", default="127.0.0.1", help="interface to bind (127.0.0.1)")
+    p.add_argument("--port", type=_port, default=8000, help="TCP port (8000; 0 picks a free one)")
+    p.add_argument(
+        "--workers",
+        type=_workers,
+        default=1,
+        help="server processes (1). Each has its own simulation cache and stability-map jobs, "
+        "so keep 1 if clients poll map jobs",
+    )
+    p.add_argument("--log-level", choices=LOG_LEVELS, default="info", help="uvicorn log level")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import uvicorn
+
+    try:
+        uvicorn.run(
+            "server.app:create_app",
+            factory=True,
+            host=args.host,
+            port=args.port,
+            workers=args.workers if args.workers > 1 else None,
+            log_level=args.log_level,
+            timeout_graceful_shutdown=5,
+        )
+    except OSError as exc:  # e.g. the port is taken
+        raise CommandError(f"cannot listen on {args.host}:{args.port}: {exc.strerror}") from exc
+    return 0
