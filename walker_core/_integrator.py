@@ -30,6 +30,20 @@ _NSE = N_STAGES_EXTENDED
 
 
 @njit(cache=True, fastmath=True)
+def _combine(s, h, weights, n, K, out):
+    """out = s + h * sum_{q < n} weights[q] * K[q] (zero weights skipped)."""
+    for j in range(4):
+        out[j] = 0.0
+    for q in range(n):
+        c = weights[q]
+        if c != 0.0:
+            for j in range(4):
+                out[j] += c * K[q, j]
+    for j in range(4):
+        out[j] = s[j] + h * out[j]
+
+
+@njit(cache=True, fastmath=True)
 def rk_step(s, f, h, feet, contact, par, K, s_new, rtol, atol, tmp):
     """Attempt a step of size h from state s with slope f.
 
@@ -39,17 +53,9 @@ def rk_step(s, f, h, feet, contact, par, K, s_new, rtol, atol, tmp):
     for j in range(4):
         K[0, j] = f[j]
     for st in range(1, _NS):
-        for j in range(4):
-            acc = 0.0
-            for q in range(st):
-                acc += _A[st, q] * K[q, j]
-            tmp[j] = s[j] + h * acc
+        _combine(s, h, _A[st], st, K, tmp)
         acceleration(tmp, feet, contact, par, K[st])
-    for j in range(4):
-        acc = 0.0
-        for q in range(_NS):
-            acc += _B[q] * K[q, j]
-        s_new[j] = s[j] + h * acc
+    _combine(s, h, _B, _NS, K, s_new)
     acceleration(s_new, feet, contact, par, K[_NS])
     err5 = 0.0
     err3 = 0.0
@@ -87,11 +93,7 @@ def step_factor(error_norm, rejected_before):
 def build_dense(s, s_new, h, feet, contact, par, K, F, tmp):
     """Fill F (7 x 4) with the 7th-order interpolant of the accepted step s -> s_new."""
     for st in range(_NS + 1, _NSE):
-        for j in range(4):
-            acc = 0.0
-            for q in range(st):
-                acc += _A[st, q] * K[q, j]
-            tmp[j] = s[j] + h * acc
+        _combine(s, h, _A[st], st, K, tmp)
         acceleration(tmp, feet, contact, par, K[st])
     for j in range(4):
         delta = s_new[j] - s[j]
