@@ -210,14 +210,14 @@ def run(
         if t + h >= t_end:
             h = t_end - t
             last = True
-        err = rk_step(s, f, h, feet, contact, par, K, s_new, rtol, atol, tmp)
+        err = rk_step(s, f, h, feet, contact, par, K, s_new, rtol, atol)
         if not (err <= 1.0):
             if not math.isfinite(err):
                 err = 1e10
             h *= step_factor(err, True)
             rejected = True
             continue
-        build_dense(s, s_new, h, feet, contact, par, K, F, tmp)
+        build_dense(s, s_new, h, feet, contact, par, K, F)
         # --- event scan on the interpolant ---
         found = -1
         theta_e = 2.0

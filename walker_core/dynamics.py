@@ -14,22 +14,31 @@ from numba import njit
 MASS, REST_LENGTH, STIFFNESS, GRAVITY, TOUCHDOWN_HEIGHT, TOUCHDOWN_REACH = range(6)
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, inline="always")
+def acceleration_xy(x, y, foot_1, foot_2, on_1, on_2, l0, k_over_m, g):
+    """Acceleration (ax, ay) of the mass at (x, y) with legs on the ground at foot_1 / foot_2."""
+    ax = 0.0
+    ay = -g
+    if on_1:
+        rx = x - foot_1
+        q = k_over_m * (l0 / math.sqrt(rx * rx + y * y) - 1.0)
+        ax += q * rx
+        ay += q * y
+    if on_2:
+        rx = x - foot_2
+        q = k_over_m * (l0 / math.sqrt(rx * rx + y * y) - 1.0)
+        ax += q * rx
+        ay += q * y
+    return ax, ay
+
+
+@njit(cache=True)
 def acceleration(s, feet, contact, par, out):
     """Write ds/dt into `out` (length 4)."""
-    m = par[MASS]
-    l0 = par[REST_LENGTH]
-    k = par[STIFFNESS]
-    ax = 0.0
-    ay = -par[GRAVITY]
-    for i in range(2):
-        if contact[i]:
-            rx = s[0] - feet[i]
-            ry = s[1]
-            length = math.sqrt(rx * rx + ry * ry)
-            f = k * (l0 - length) / (m * length)
-            ax += f * rx
-            ay += f * ry
+    ax, ay = acceleration_xy(
+        s[0], s[1], feet[0], feet[1], contact[0], contact[1],
+        par[REST_LENGTH], par[STIFFNESS] / par[MASS], par[GRAVITY],
+    )  # fmt: skip
     out[0] = s[2]
     out[1] = s[3]
     out[2] = ax
