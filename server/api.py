@@ -40,6 +40,7 @@ from .schemas import (
 
 T = TypeVar("T")
 _ERRORS = {
+    400: {"model": ErrorResponse, "description": "The body is not UTF-8 JSON text."},
     413: {"model": ErrorResponse, "description": "Request body too large."},
     415: {"model": ErrorResponse, "description": "Content-Type is not application/json."},
     422: {"model": ErrorResponse, "description": "A field is missing, malformed or out of range."},
@@ -103,11 +104,14 @@ _UI_RANGES: dict[str, tuple[float, float, float, str, str, float | None, float |
     # name: (slider min, slider max, step, unit, description, accepted min, accepted max)
     "touchdown_angle": (55.0, 85.0, 0.5, "deg", "leg angle at touchdown, from the ground",
                         0.0, 90.0),
-    "stiffness": (2_000.0, 50_000.0, 500.0, "N/m", "leg spring stiffness k", 0.0, L.MAX_STIFFNESS),
+    "stiffness": (2_000.0, 50_000.0, 500.0, "N/m", "leg spring stiffness k",
+                  L.MIN_STIFFNESS, L.MAX_STIFFNESS),
     "energy": (780.0, 900.0, 1.0, "J", "system energy E", -L.MAX_ABS_ENERGY, L.MAX_ABS_ENERGY),
-    "mass": (40.0, 120.0, 1.0, "kg", "point mass m", 0.0, L.MAX_MASS),
-    "rest_length": (0.5, 1.5, 0.01, "m", "leg rest length l0", 0.0, L.MAX_REST_LENGTH),
-    "gravity": (1.0, 25.0, 0.01, "m/s^2", "gravitational acceleration g", 0.0, L.MAX_GRAVITY),
+    "mass": (40.0, 120.0, 1.0, "kg", "point mass m", L.MIN_MASS, L.MAX_MASS),
+    "rest_length": (0.5, 1.5, 0.01, "m", "leg rest length l0",
+                    L.MIN_REST_LENGTH, L.MAX_REST_LENGTH),
+    "gravity": (1.0, 25.0, 0.01, "m/s^2", "gravitational acceleration g",
+                L.MIN_GRAVITY, L.MAX_GRAVITY),
     "duration": (1.0, 100.0, 1.0, "s", "simulated time", 0.0, L.MAX_DURATION),
     "sample_dt": (0.001, 0.05, 0.001, "s", "sampling interval of the returned arrays",
                   L.MIN_SAMPLE_DT, L.MAX_DURATION),

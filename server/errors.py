@@ -71,9 +71,10 @@ async def _value_error(_: Request, exc: ValueError) -> ORJSONResponse:
 
 
 async def _http_error(_: Request, exc: StarletteHTTPException) -> ORJSONResponse:
-    return ORJSONResponse(
-        error_body(str(exc.detail)), status_code=exc.status_code, headers=exc.headers
-    )
+    detail = str(exc.detail)
+    if exc.status_code == 400 and detail == "There was an error parsing the body":
+        detail = "malformed JSON: the request body is not valid UTF-8 JSON text"
+    return ORJSONResponse(error_body(detail), status_code=exc.status_code, headers=exc.headers)
 
 
 def install_handlers(app: FastAPI) -> None:

@@ -16,10 +16,14 @@ MAX_SAMPLES = 200_000  # samples per response: floor(duration / sample_dt) + 1
 MAX_SPRING_PERIODS = 5_000.0
 
 # ----- accepted parameter ranges (valid physics, capped so that every run stays bounded) -----
+MIN_STIFFNESS = 1e-3  # N/m  (the minima keep every quantity far from float underflow)
 MAX_STIFFNESS = 1e7  # N/m
 MAX_ABS_ENERGY = 1e9  # J
+MIN_MASS = 1e-3  # kg
 MAX_MASS = 10_000.0  # kg
+MIN_REST_LENGTH = 1e-3  # m
 MAX_REST_LENGTH = 100.0  # m
+MIN_GRAVITY = 1e-3  # m/s^2
 MAX_GRAVITY = 100.0  # m/s^2
 MAX_ABS_POSITION = 1e6  # m (start x, foot positions)
 MAX_START_HEIGHT = 1_000.0  # m

@@ -21,11 +21,11 @@ _STRICT = ConfigDict(extra="forbid", strict=True)
 # ----- accepted ranges, by field name (also quoted in validation errors) -----
 ALLOWED: dict[str, str] = {
     "touchdown_angle": "0 < touchdown_angle < 90 deg",
-    "stiffness": f"0 < stiffness <= {L.MAX_STIFFNESS:g} N/m",
+    "stiffness": f"{L.MIN_STIFFNESS:g} <= stiffness <= {L.MAX_STIFFNESS:g} N/m",
     "energy": f"-{L.MAX_ABS_ENERGY:g} <= energy <= {L.MAX_ABS_ENERGY:g} J",
-    "mass": f"0 < mass <= {L.MAX_MASS:g} kg",
-    "rest_length": f"0 < rest_length <= {L.MAX_REST_LENGTH:g} m",
-    "gravity": f"0 < gravity <= {L.MAX_GRAVITY:g} m/s^2",
+    "mass": f"{L.MIN_MASS:g} <= mass <= {L.MAX_MASS:g} kg",
+    "rest_length": f"{L.MIN_REST_LENGTH:g} <= rest_length <= {L.MAX_REST_LENGTH:g} m",
+    "gravity": f"{L.MIN_GRAVITY:g} <= gravity <= {L.MAX_GRAVITY:g} m/s^2",
     "duration": f"0 < duration <= {L.MAX_DURATION:g} s",
     "sample_dt": f"{L.MIN_SAMPLE_DT:g} <= sample_dt <= duration s, "
     f"with floor(duration / sample_dt) + 1 <= {L.MAX_SAMPLES} samples",
@@ -61,7 +61,14 @@ TouchdownAngle = Annotated[
     _number("touchdown_angle", "Leg angle at touchdown, deg, from the ground.", 68.0, gt=0, lt=90),
 ]
 Stiffness = Annotated[
-    float, _number("stiffness", "Leg spring stiffness k, N/m.", 10_000.0, gt=0, le=L.MAX_STIFFNESS)
+    float,
+    _number(
+        "stiffness",
+        "Leg spring stiffness k, N/m.",
+        10_000.0,
+        ge=L.MIN_STIFFNESS,
+        le=L.MAX_STIFFNESS,
+    ),
 ]
 Energy = Annotated[
     float,
@@ -73,12 +80,18 @@ Energy = Annotated[
         le=L.MAX_ABS_ENERGY,
     ),
 ]
-Mass = Annotated[float, _number("mass", "Point mass m, kg.", 80.0, gt=0, le=L.MAX_MASS)]
+Mass = Annotated[float, _number("mass", "Point mass m, kg.", 80.0, ge=L.MIN_MASS, le=L.MAX_MASS)]
 RestLength = Annotated[
-    float, _number("rest_length", "Leg rest length l0, m.", 1.0, gt=0, le=L.MAX_REST_LENGTH)
+    float,
+    _number(
+        "rest_length", "Leg rest length l0, m.", 1.0, ge=L.MIN_REST_LENGTH, le=L.MAX_REST_LENGTH
+    ),
 ]
 Gravity = Annotated[
-    float, _number("gravity", "Gravitational acceleration g, m/s^2.", 9.81, gt=0, le=L.MAX_GRAVITY)
+    float,
+    _number(
+        "gravity", "Gravitational acceleration g, m/s^2.", 9.81, ge=L.MIN_GRAVITY, le=L.MAX_GRAVITY
+    ),
 ]
 
 
@@ -174,7 +187,7 @@ class SimulateRequest(ParamsIn):
                 " s or shorten duration)"
             )
         period = 2.0 * math.pi * math.sqrt(self.mass / self.stiffness)
-        if self.duration / period > L.MAX_SPRING_PERIODS:
+        if self.duration > L.MAX_SPRING_PERIODS * period:
             raise ValueError(
                 f"duration = {self.duration:g} s is too long for this stiffness and mass: at most "
                 f"{L.MAX_SPRING_PERIODS:g} spring periods 2 pi sqrt(mass / stiffness) = "
@@ -275,19 +288,17 @@ class StabilityMapRequest(BaseModel):
         for name in other:
             if getattr(self, name) is not None:
                 raise ValueError(f"{name}: not allowed for kind = '{self.kind}'")
+        # axis: (field, low, high, closed interval?)
         axes = {"touchdown_angles": ("touchdown_angle", 0.0, 90.0, False)}
         if self.kind == "angle_stiffness":
-            axes["stiffnesses"] = ("stiffness", 0.0, L.MAX_STIFFNESS, True)
+            axes["stiffnesses"] = ("stiffness", L.MIN_STIFFNESS, L.MAX_STIFFNESS, True)
         else:
             axes["energies"] = ("energy", -L.MAX_ABS_ENERGY, L.MAX_ABS_ENERGY, True)
-        for axis, (field, low, high, high_inclusive) in axes.items():
+        for axis, (field, low, high, closed) in axes.items():
             grid: GridAxis = getattr(self, axis)
             for end in ("start", "stop"):
                 v = getattr(grid, end)
-                ok = (low < v <= high) if high_inclusive else (low < v < high)
-                if field == "energy":
-                    ok = low <= v <= high
-                if not ok:
+                if not ((low <= v <= high) if closed else (low < v < high)):
                     raise ValueError(f"{axis}.{end} = {v:g} is out of range: need {ALLOWED[field]}")
         return self
 

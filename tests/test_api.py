@@ -103,7 +103,7 @@ async def test_docs_page_is_offline(client):
         assert path in spec["paths"], path
     props = spec["components"]["schemas"]["SimulateRequest"]["properties"]
     assert props["duration"]["maximum"] == 600.0
-    assert "0 < stiffness" in spec["components"]["schemas"]["SimulateRequest"]["properties"][
+    assert "0.001 <= stiffness" in spec["components"]["schemas"]["SimulateRequest"]["properties"][
         "stiffness"]["description"]  # fmt: skip
 
 
@@ -204,7 +204,7 @@ ERRORS = [
     ("nan", b'{"touchdown_angle": NaN, "stiffness": 1e4, "energy": 810}', "application/json",
      422, ["touchdown_angle", "finite", "0 < touchdown_angle < 90"]),
     ("angle-range", {**BASE, "touchdown_angle": 95}, None, 422, ["touchdown_angle", "90"]),
-    ("negative-stiffness", {**BASE, "stiffness": -1}, None, 422, ["stiffness", "0 < stiffness"]),
+    ("negative-stiffness", {**BASE, "stiffness": -1}, None, 422, ["stiffness", "0.001 <="]),
     ("unknown-field", {**BASE, "velocity": 3}, None, 422, ["velocity", "unknown field"]),
     ("duration", {**BASE, "duration": 601}, None, 422, ["duration", "600"]),
     ("samples", {**BASE, "duration": 600, "sample_dt": 0.001}, None, 422,
@@ -404,7 +404,7 @@ MAP_ERRORS = [
     ("angle-out-of-range", {"touchdown_angles": {"start": 60, "stop": 95, "num": 3}},
      ["touchdown_angles.stop", "90"]),
     ("stiffness-out-of-range", {"stiffnesses": {"start": -5, "stop": 10, "num": 3}},
-     ["stiffnesses.start", "0 < stiffness"]),
+     ["stiffnesses.start", "0.001 <= stiffness"]),
     ("missing-energy", {"energy": None}, ["energy", "required"]),
     ("wrong-axis-for-kind", {"energies": {"start": 800, "stop": 900, "num": 3}},
      ["energies", "not allowed"]),

@@ -1,0 +1,92 @@
+"""`walker serve` as a real process on a free port: it answers the API and the offline docs, and
+stops cleanly on SIGINT; bad arguments exit with status 2 and a one-line message."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import httpx
+import pytest
+
+WALKER = [sys.executable, "-m", "server.cli"]
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def server():
+    port = _free_port()
+    proc = subprocess.Popen(
+        [*WALKER, "serve", "--host", "127.0.0.1", "--port", str(port), "--log-level", "warning"],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )
+    base = f"http://127.0.0.1:{port}"
+    deadline = time.monotonic() + 90
+    while True:
+        assert proc.poll() is None, proc.stdout.read()
+        try:
+            if httpx.get(f"{base}/api/health", timeout=2).status_code == 200:
+                break
+        except httpx.TransportError:
+            pass
+        assert time.monotonic() < deadline, "walker serve did not come up"
+        time.sleep(0.2)
+    yield base, proc
+    if proc.poll() is None:
+        proc.kill()
+        proc.wait(10)
+
+
+def test_serve_answers_api_and_docs(server):
+    base, _ = server
+    with httpx.Client(base_url=base, timeout=60) as c:
+        assert c.get("/api/health").json()["status"] == "ok"
+        r = c.post("/api/simulate", json={"touchdown_angle": 68, "stiffness": 10000,
+                                          "energy": 810, "duration": 1})  # fmt: skip
+        assert r.status_code == 200
+        body = r.json()
+        assert body["status"] == "completed" and len(body["t"]) == len(body["x"]) == 201
+        bad = c.post("/api/simulate", json={"touchdown_angle": 68, "stiffness": 0, "energy": 810})
+        assert bad.status_code == 422 and "stiffness" in bad.json()["detail"]
+        docs = c.get("/docs")
+        assert docs.status_code == 200 and "/docs/assets/swagger-ui-bundle.js" in docs.text
+        assert c.get("/docs/assets/swagger-ui-bundle.js").status_code == 200
+        assert c.get("/openapi.json").json()["info"]["title"]
+
+
+def test_serve_stops_on_sigint(server):
+    _, proc = server
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(30) == 0
+
+
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--port", "70000"], ["--port", "65535"]),
+        (["--workers", "0"], ["workers", "1 <= workers"]),
+        (["--log-level", "loud"], ["--log-level", "invalid choice"]),
+    ],
+)
+def test_serve_bad_arguments(args, words):
+    r = subprocess.run([*WALKER, "serve", *args], cwd=ROOT, capture_output=True, text=True,
+                       timeout=60)  # fmt: skip
+    assert r.returncode == 2
+    assert "Traceback" not in r.stderr
+    for w in words:
+        assert w in r.stderr
