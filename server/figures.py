@@ -47,10 +47,25 @@ FONT = {"family": "Inter, system-ui, sans-serif", "size": 12}
 
 def _base_layout(title: str, **extra: Any) -> dict:
     layout = {
-        "title": {"text": title, "x": 0.01, "xanchor": "left", "font": {"size": 14}},
+        "title": {
+            "text": title,
+            "x": 0.01,
+            "xanchor": "left",
+            "y": 0.99,
+            "yref": "container",
+            "yanchor": "top",
+            "font": {"size": 14},
+        },
         "font": FONT,
-        "margin": {"l": 60, "r": 16, "t": 40, "b": 44},
-        "legend": {"orientation": "h", "x": 1, "xanchor": "right", "y": 1.02, "yanchor": "bottom"},
+        "margin": {"l": 60, "r": 16, "t": 56, "b": 44},
+        "legend": {
+            "orientation": "h",
+            "x": 1,
+            "xanchor": "right",
+            "y": 1.0,
+            "yanchor": "bottom",
+            "font": {"size": 11},
+        },
         "hovermode": "closest",
         "uirevision": "keep",
         "paper_bgcolor": "white",
@@ -98,6 +113,14 @@ class _Thin:
         return np.ascontiguousarray(np.asarray(values)[self.slice], dtype=float)
 
 
+def _span(values) -> list[float] | None:
+    values = np.asarray(values, dtype=float)
+    if not len(values) or not np.isfinite(values).any():
+        return None
+    lo, hi = float(np.nanmin(values)), float(np.nanmax(values))
+    return [lo, hi] if hi > lo else [lo - 0.5, hi + 0.5]
+
+
 def _status_note(traj) -> str:
     if traj.status == "completed":
         return ""
@@ -118,47 +141,87 @@ def build_figures(traj, gaits=None, convergence=None, max_points: int | None = N
     figs = {
         "fig3": _fig3(traj, s, t, legs, note),
         "fig4": _fig4(traj, s, t, note),
-        "fig5": _single_force(t, sum(s[leg.force_x] for leg in legs), "horizontal",
-                              "Figure 5: total horizontal spring force" + note),
-        "fig6": _single_force(t, sum(s[leg.force_y] for leg in legs), "vertical",
-                              "Figure 6: total vertical spring force" + note),
+        "fig5": _single_force(
+            t,
+            sum(s[leg.force_x] for leg in legs),
+            "horizontal",
+            "Figure 5: total horizontal spring force" + note,
+        ),
+        "fig6": _single_force(
+            t,
+            sum(s[leg.force_y] for leg in legs),
+            "vertical",
+            "Figure 6: total vertical spring force" + note,
+        ),
         "fig7": _fig7(traj, s, gaits, convergence, note),
         "fig8": _fig8(traj, s, t, note),
         "fig9": _fig9(traj),
-    }  # fmt: skip
+    }
     return figs
 
 
 def _fig3(traj, s, t, legs, note: str) -> dict:
-    data = [_line(s[traj.x], s[traj.y], "mass path", MASS_COLOUR, xaxis="x", yaxis="y",
-                  legendgroup="mass", customdata=t)]  # fmt: skip
+    data = [
+        _line(
+            s[traj.x],
+            s[traj.y],
+            "mass path",
+            MASS_COLOUR,
+            xaxis="x",
+            yaxis="y",
+            legendgroup="mass",
+            customdata=t,
+        )
+    ]
     for leg in legs:
         colour = LEG_COLOURS[leg.leg]
         tds = [e for e in _touchdowns(traj) if e.leg == leg.leg]
         if tds:
-            data.append({
-                "type": "scatter", "mode": "markers", "xaxis": "x", "yaxis": "y",
-                "x": np.array([e.x for e in tds]), "y": np.array([e.y for e in tds]),
-                "customdata": np.array([e.t for e in tds]),
-                "name": f"touchdown leg {leg.leg}", "showlegend": False,
-                "marker": {"color": colour, "size": 6, "symbol": "triangle-down"},
-            })  # fmt: skip
+            data.append(
+                {
+                    "type": "scatter",
+                    "mode": "markers",
+                    "xaxis": "x",
+                    "yaxis": "y",
+                    "x": np.array([e.x for e in tds]),
+                    "y": np.array([e.y for e in tds]),
+                    "customdata": np.array([e.t for e in tds]),
+                    "name": f"touchdown leg {leg.leg}",
+                    "showlegend": False,
+                    "marker": {"color": colour, "size": 6, "symbol": "triangle-down"},
+                }
+            )
         for axis, comp in (("2", "force_x"), ("3", "force_y")):
-            data.append(_line(t, s[getattr(leg, comp)], f"leg {leg.leg}", colour,
-                              xaxis=f"x{axis}", yaxis=f"y{axis}", legendgroup=f"leg{leg.leg}",
-                              showlegend=axis == "2"))  # fmt: skip
+            data.append(
+                _line(
+                    t,
+                    s[getattr(leg, comp)],
+                    f"leg {leg.leg}",
+                    colour,
+                    xaxis=f"x{axis}",
+                    yaxis=f"y{axis}",
+                    legendgroup=f"leg{leg.leg}",
+                    showlegend=axis == "2",
+                )
+            )
     layout = _base_layout(
         "Figure 3: trajectory and spring force of each leg" + note,
-        xaxis=_axis("x (m)", anchor="y"),
-        yaxis=_axis("y (m)", domain=[0.70, 1.0], anchor="x"),
+        xaxis=_axis("x (m)", anchor="y", range=_span(traj.x)),
+        yaxis=_axis("y (m)", domain=[0.72, 1.0], anchor="x"),
         xaxis2=_axis("", anchor="y2", matches="x3", showticklabels=False),
-        yaxis2=_axis("horizontal force (N)", domain=[0.36, 0.62], anchor="x2"),
-        xaxis3=_axis("t (s)", anchor="y3"),
+        yaxis2=_axis("horizontal force (N)", domain=[0.37, 0.61], anchor="x2"),
+        xaxis3=_axis("t (s)", anchor="y3", range=_span(t)),
         yaxis3=_axis("vertical force (N)", domain=[0.0, 0.28], anchor="x3"),
-        meta={"cursor": [{"axis": "x", "kind": "position"}, {"axis": "x2", "kind": "time"},
-                         {"axis": "x3", "kind": "time"}]},
-    )  # fmt: skip
-    layout["margin"] = {"l": 64, "r": 16, "t": 40, "b": 40}
+        meta={
+            "cursor": [
+                {"axis": "x", "kind": "position"},
+                {"axis": "x2", "kind": "time"},
+                {"axis": "x3", "kind": "time"},
+            ]
+        },
+    )
+    layout["xaxis"]["title"]["standoff"] = 2
+    layout["margin"] = {"l": 64, "r": 16, "t": 56, "b": 40}
     return {"data": data, "layout": layout}
 
 
@@ -167,17 +230,30 @@ def _fig4(traj, s, t, note: str) -> dict:
     dx = s[traj.dx]
     data = [_line(t, dx, "dx", MASS_COLOUR)]
     if np.isfinite(m.mean_speed):
-        data.append(_line([t[0], t[-1]], [m.mean_speed, m.mean_speed],
-                          f"mean {m.mean_speed:.4f} m/s", "#ff7f0e",
-                          line={"color": "#ff7f0e", "width": 1.4, "dash": "dash"}))  # fmt: skip
+        data.append(
+            _line(
+                [t[0], t[-1]],
+                [m.mean_speed, m.mean_speed],
+                f"mean {m.mean_speed:.4f} m/s",
+                "#ff7f0e",
+                line={"color": "#ff7f0e", "width": 1.4, "dash": "dash"},
+            )
+        )
     if np.isfinite(m.max_speed) and len(traj.dx):
         i = int(np.argmax(traj.dx))
-        data.append({"type": "scatter", "mode": "markers", "x": [float(traj.t[i])],
-                     "y": [float(traj.dx[i])], "name": f"max {m.max_speed:.4f} m/s",
-                     "marker": {"color": "#9467bd", "size": 9, "symbol": "diamond"}})  # fmt: skip
+        data.append(
+            {
+                "type": "scatter",
+                "mode": "markers",
+                "x": [float(traj.t[i])],
+                "y": [float(traj.dx[i])],
+                "name": f"max {m.max_speed:.4f} m/s",
+                "marker": {"color": "#9467bd", "size": 9, "symbol": "diamond"},
+            }
+        )
     layout = _base_layout(
         "Figure 4: forward speed" + note,
-        xaxis=_axis("t (s)"),
+        xaxis=_axis("t (s)", range=_span(t)),
         yaxis=_axis("dx (m/s)"),
         meta={"cursor": [{"axis": "x", "kind": "time"}]},
     )
@@ -189,7 +265,7 @@ def _single_force(t, force, direction: str, title: str) -> dict:
         "data": [_line(t, force, f"total {direction} force", MASS_COLOUR)],
         "layout": _base_layout(
             title,
-            xaxis=_axis("t (s)"),
+            xaxis=_axis("t (s)", range=_span(t)),
             yaxis=_axis(f"{direction} force (N)"),
             showlegend=False,
             meta={"cursor": [{"axis": "x", "kind": "time"}]},
@@ -224,23 +300,52 @@ def _fig7(traj, s, gaits, convergence, note: str) -> dict:
     else:
         i0, i1 = _last_step_window(traj)
         if traj.status == "completed" and len(_touchdowns(traj)) >= 2:
-            data.append(_line(traj.y[i0 : i1 + 1], traj.dy[i0 : i1 + 1], "last step of the run",
-                              LEG_COLOURS[1], 2.6, customdata=traj.t[i0 : i1 + 1]))  # fmt: skip
+            data.append(
+                _line(
+                    traj.y[i0 : i1 + 1],
+                    traj.dy[i0 : i1 + 1],
+                    "last step of the run",
+                    LEG_COLOURS[1],
+                    2.6,
+                    customdata=traj.t[i0 : i1 + 1],
+                )
+            )
     for k, g in enumerate(gaits or []):
         chosen = g is gait
-        data.append({
-            "type": "scatter", "mode": "markers", "x": [float(g.y)], "y": [float(g.dy)],
-            "name": (f"VLO of gait {k + 1}: rho = {float(g.spectral_radius):.3f}"
-                     + (" (stable)" if g.stable else " (unstable)")),
-            "marker": {"size": 12 if chosen else 9, "symbol": "star" if chosen else "circle-open",
-                       "color": "#2ca02c" if g.stable else "#7f7f7f",
-                       "line": {"width": 1.5, "color": "#000"}},
-        })  # fmt: skip
+        data.append(
+            {
+                "type": "scatter",
+                "mode": "markers",
+                "x": [float(g.y)],
+                "y": [float(g.dy)],
+                "name": (
+                    f"VLO of gait {k + 1}: rho = {float(g.spectral_radius):.3f}"
+                    + (" (stable)" if g.stable else " (unstable)")
+                ),
+                "marker": {
+                    "size": 12 if chosen else 9,
+                    "symbol": "star" if chosen else "circle-open",
+                    "color": "#2ca02c" if g.stable else "#7f7f7f",
+                    "line": {"width": 1.5, "color": "#000"},
+                },
+            }
+        )
     if not gaits and len(traj.vlo.t):
-        data.append({"type": "scatter", "mode": "markers", "x": traj.vlo.y[-1:],
-                     "y": traj.vlo.dy[-1:], "name": "last VLO state of the run",
-                     "marker": {"size": 10, "symbol": "star", "color": "#2ca02c",
-                                "line": {"width": 1, "color": "#000"}}})  # fmt: skip
+        data.append(
+            {
+                "type": "scatter",
+                "mode": "markers",
+                "x": traj.vlo.y[-1:],
+                "y": traj.vlo.dy[-1:],
+                "name": "last VLO state of the run",
+                "marker": {
+                    "size": 10,
+                    "symbol": "star",
+                    "color": "#2ca02c",
+                    "line": {"width": 1, "color": "#000"},
+                },
+            }
+        )
     layout = _base_layout(
         "Figure 7: phase plot and limit cycle" + note,
         xaxis=_axis("y (m)"),
@@ -260,7 +365,7 @@ def _fig8(traj, s, t, note: str) -> dict:
     ]
     layout = _base_layout(
         "Figure 8: energy" + note,
-        xaxis=_axis("t (s)"),
+        xaxis=_axis("t (s)", range=_span(t)),
         yaxis=_axis("energy (J)"),
         meta={"cursor": [{"axis": "x", "kind": "time"}]},
     )
@@ -281,7 +386,7 @@ def _fig9(traj) -> dict:
     span = f"t = {t[0]:.2f} to {t[-1]:.2f} s" if len(t) else "no samples"
     layout = _base_layout(
         f"Figure 9: energy deviation from the mean over one step ({span})",
-        xaxis=_axis("t (s)"),
+        xaxis=_axis("t (s)", range=_span(t)),
         yaxis=_axis("deviation (J)"),
         meta={"cursor": [{"axis": "x", "kind": "time"}]},
     )
@@ -316,31 +421,60 @@ def stability_map_figure(stability_map, marker: Sequence[float] | None = None) -
         title += f" at E = {float(energy):g} J"
     data = [
         {
-            "type": "heatmap", "x": x, "y": y, "z": np.minimum(rho, 2.0), "zmin": 0.0, "zmax": 2.0,
-            "colorscale": "Viridis", "reversescale": True, "name": "spectral radius",
+            "type": "heatmap",
+            "x": x,
+            "y": y,
+            "z": np.minimum(rho, 2.0),
+            "zmin": 0.0,
+            "zmax": 2.0,
+            "colorscale": "Viridis",
+            "reversescale": True,
+            "name": "spectral radius",
             "colorbar": {"title": {"text": "rho (clipped at 2)"}, "len": 0.9},
             "customdata": rho,
             "hovertemplate": f"{x_label} %{{x}}<br>{y_label} %{{y}}<br>"
-                             "rho %{customdata:.3f}<extra></extra>",
+            "rho %{customdata:.3f}<extra></extra>",
         },
         {
-            "type": "heatmap", "x": x, "y": y, "z": stable, "zmin": 0, "zmax": 1,
+            "type": "heatmap",
+            "x": x,
+            "y": y,
+            "z": stable,
+            "zmin": 0,
+            "zmax": 1,
             "colorscale": [[0, "rgba(44,160,44,0.55)"], [1, "rgba(44,160,44,0.55)"]],
-            "showscale": False, "name": "stable (rho < 1)", "hoverinfo": "skip",
+            "showscale": False,
+            "name": "stable (rho < 1)",
+            "hoverinfo": "skip",
         },
         {
-            "type": "contour", "x": x, "y": y, "z": rho, "showscale": False,
+            "type": "contour",
+            "x": x,
+            "y": y,
+            "z": rho,
+            "showscale": False,
             "contours": {"start": 1.0, "end": 1.0, "size": 1.0, "coloring": "none"},
-            "line": {"color": "#1a7f1a", "width": 2.5}, "name": "rho = 1", "hoverinfo": "skip",
+            "line": {"color": "#1a7f1a", "width": 2.5},
+            "name": "rho = 1",
+            "hoverinfo": "skip",
         },
-    ]  # fmt: skip
+    ]
     if marker is not None:
-        data.append({
-            "type": "scatter", "mode": "markers", "x": [float(marker[0])], "y": [float(marker[1])],
-            "name": "current parameters",
-            "marker": {"symbol": "star", "size": 16, "color": "#d62728",
-                       "line": {"width": 1.5, "color": "white"}},
-        })  # fmt: skip
+        data.append(
+            {
+                "type": "scatter",
+                "mode": "markers",
+                "x": [float(marker[0])],
+                "y": [float(marker[1])],
+                "name": "current parameters",
+                "marker": {
+                    "symbol": "star",
+                    "size": 16,
+                    "color": "#d62728",
+                    "line": {"width": 1.5, "color": "white"},
+                },
+            }
+        )
     layout = _base_layout(
         title,
         xaxis=_axis(x_label),

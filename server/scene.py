@@ -1,0 +1,430 @@
+"""The viser 3D scene of the walker: one session per browser tab, animated by one thread.
+
+`SceneHost` owns one `viser.ViserServer` bound to 127.0.0.1 on a free port (reached by the
+browser only through `server.relay` on the app's own port) and one animator thread. A browser tab
+is a `Session`, keyed by a random id: its page opens `/api/dashboard/sessions/{id}` (control
+messages) and its viser client connects through `/viser/ws/{id}`; the relay forwards to viser's
+port under the path `/session/{id}`, which is how a viser client is matched to its session. Every
+scene node is added with `client.scene`, so a tab only ever sees its own walker.
+
+Scene coordinates: x forward, z up (the model's y), the walker in the plane y = 0. The world
+node is shifted by -x of the mass, so the view follows the walker while the user can still orbit.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import threading
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import viser
+
+from .figures import LEG_COLOURS
+
+FRAME_RATE = 60.0  # animation frames per second sent to each tab
+SPEEDS = (0.25, 0.5, 1.0, 2.0, 4.0)  # allowed playback speeds
+TRAIL_SECONDS = 2.5  # length of the fading trail of the mass path
+EVENT_MARKER_SECONDS = 0.25  # how long a touchdown / take-off marker stays (animation time)
+COIL_TURNS = 9
+COIL_POINTS_PER_TURN = 10
+COIL_RADIUS = 0.035  # m
+MASS_RADIUS = 0.08  # m
+
+
+def _rgb(hex_colour: str) -> tuple[int, int, int]:
+    h = hex_colour.lstrip("#")
+    return (int(h[0:2], 16), int(h[2:4], 16), int(h[4:6], 16))
+
+
+LEG_RGB = {leg: _rgb(c) for leg, c in LEG_COLOURS.items()}
+MASS_RGB = (31, 119, 180)
+FALL_RGB = (230, 120, 0)
+TOUCHDOWN_RGB = (44, 160, 44)
+TAKEOFF_RGB = (255, 127, 14)
+
+
+def coil_segments(foot: np.ndarray, mass: np.ndarray, rest_length: float) -> np.ndarray:
+    """A coil spring from foot to mass as (N, 2, 3) float32 line segments.
+
+    The number of turns is fixed, so the coil visibly compresses as the leg shortens; straight
+    end pieces of 8% of the rest length each connect it to the foot and the mass."""
+    axis = mass - foot
+    length = float(np.linalg.norm(axis))
+    if length < 1e-9:
+        return np.zeros((1, 2, 3), np.float32)
+    e = axis / length
+    u = np.cross(e, np.array([0.0, 1.0, 0.0]))
+    if np.linalg.norm(u) < 1e-6:
+        u = np.cross(e, np.array([1.0, 0.0, 0.0]))
+    u /= np.linalg.norm(u)
+    v = np.cross(e, u)
+    end = min(0.08 * rest_length, 0.3 * length)
+    n = COIL_TURNS * COIL_POINTS_PER_TURN + 1
+    s = np.linspace(0.0, 1.0, n)
+    phase = 2.0 * np.pi * COIL_TURNS * s
+    along = end + s * (length - 2.0 * end)
+    helix = (
+        foot
+        + np.outer(along, e)
+        + COIL_RADIUS * (np.outer(np.cos(phase), u) + np.outer(np.sin(phase), v))
+    )
+    pts = np.vstack([foot, foot + end * e, helix, mass - end * e, mass]).astype(np.float32)
+    return np.stack([pts[:-1], pts[1:]], axis=1)
+
+
+class WalkerDrawing:
+    """The walker's scene nodes on one viser scene API (`client.scene` or `server.scene`).
+
+    `draw(t)` shows the state at animation time t (s): mass, both legs as coils (a swinging leg
+    hangs at rest length at the touchdown angle), feet, trail, touchdown / take-off markers, and
+    the outcome label when the walker fell."""
+
+    def __init__(self, scene, traj) -> None:
+        self.traj = traj
+        p = traj.params
+        self.rest_length = p.rest_length
+        self.swing_offset = (
+            np.array(
+                [
+                    math.cos(math.radians(p.touchdown_angle)),
+                    0.0,
+                    -math.sin(math.radians(p.touchdown_angle)),
+                ]
+            )
+            * p.rest_length
+        )
+        self.t_end = float(traj.t[-1]) if len(traj.t) else 0.0
+        self.dt = traj.sample_dt
+        x_max = float(np.nanmax(traj.x)) if len(traj.x) else 1.0
+        self.world = scene.add_frame("/world", show_axes=False)
+        width = max(20.0, math.ceil(x_max + 12.0))
+        scene.add_grid(
+            "/world/ground",
+            width=width,
+            height=6.0,
+            plane="xy",
+            position=(width / 2.0 - 5.0, 0.0, 0.0),
+            cell_size=0.25,
+            section_size=1.0,
+            plane_color=(245, 245, 240),
+            plane_opacity=0.6,
+            cell_color=(210, 210, 210),
+            section_color=(150, 150, 150),
+        )
+        self.mass = scene.add_icosphere("/world/mass", radius=MASS_RADIUS, color=MASS_RGB)
+        self.legs = {}
+        self.feet = {}
+        for leg in (1, 2):
+            self.legs[leg] = scene.add_line_segments(
+                f"/world/leg{leg}",
+                points=np.zeros((1, 2, 3), np.float32),
+                colors=LEG_RGB[leg],
+                thickness=0.014,
+            )
+            self.feet[leg] = scene.add_box(
+                f"/world/foot{leg}",
+                color=LEG_RGB[leg],
+                dimensions=(0.08, 0.08, 0.02),
+                visible=False,
+            )
+        self.trail = scene.add_line_segments(
+            "/world/trail", points=np.zeros((1, 2, 3), np.float32), colors=MASS_RGB, thickness=0.01
+        )
+        self.touchdown_marker = scene.add_icosphere(
+            "/world/touchdown", radius=0.05, color=TOUCHDOWN_RGB, visible=False
+        )
+        self.takeoff_marker = scene.add_icosphere(
+            "/world/takeoff", radius=0.05, color=TAKEOFF_RGB, visible=False
+        )
+        self.outcome = None
+        if traj.status != "completed":
+            m = traj.metrics
+            self.outcome = scene.add_label(
+                "/world/outcome",
+                f"{traj.status} at t = {m.end_time:.2f} s after {m.steps} steps",
+                position=(float(traj.x[-1]), 0.0, float(traj.y[-1]) + 0.35),
+                visible=False,
+                font_screen_scale=1.3,
+            )
+        self.event_t = np.array([e.t for e in traj.events])
+        self._visible: dict[object, bool] = {}
+        self._frame = 0
+
+    def _set_visible(self, handle, visible: bool) -> None:
+        if self._visible.get(id(handle)) != visible:
+            handle.visible = visible
+            self._visible[id(handle)] = visible
+
+    def draw(self, t: float) -> None:
+        tr = self.traj
+        n = len(tr.t)
+        if n == 0:
+            return
+        i = min(max(int(round(t / self.dt)), 0), n - 1)
+        mass = np.array([tr.x[i], 0.0, tr.y[i]])
+        self.world.position = (-float(tr.x[i]), 0.0, 0.0)
+        self.mass.position = mass
+        for leg in tr.legs:
+            if leg.in_contact[i]:
+                foot = np.array([leg.foot_x[i], 0.0, 0.0])
+                self.feet[leg.leg].position = foot
+                self._set_visible(self.feet[leg.leg], True)
+            else:
+                foot = mass + self.swing_offset
+                self._set_visible(self.feet[leg.leg], False)
+            self.legs[leg.leg].points = coil_segments(foot, mass, self.rest_length)
+        if self._frame % 3 == 0:
+            self._draw_trail(i)
+        self._draw_events(float(tr.t[i]))
+        if self.outcome is not None:
+            self._set_visible(self.outcome, i == n - 1)
+        self._frame += 1
+
+    def _draw_trail(self, i: int) -> None:
+        tr = self.traj
+        span = max(2, int(TRAIL_SECONDS / self.dt))
+        stride = max(1, span // 120)
+        i0 = max(0, i - span)
+        idx = np.arange(i0, i + 1, stride)
+        if idx[-1] != i:
+            idx = np.append(idx, i)
+        if len(idx) < 2:
+            return
+        pts = np.stack([tr.x[idx], np.zeros(len(idx)), tr.y[idx]], axis=1).astype(np.float32)
+        segs = np.stack([pts[:-1], pts[1:]], axis=1)
+        age = np.linspace(0.0, 1.0, len(idx))  # 0 oldest, 1 newest
+        colour = (
+            np.array([250, 250, 250]) * (1 - age[:, None]) + np.array(MASS_RGB) * age[:, None]
+        ).astype(np.uint8)
+        colours = np.stack([colour[:-1], colour[1:]], axis=1)
+        self.trail.points = segs
+        self.trail.colors = colours
+
+    def _draw_events(self, t: float) -> None:
+        recent = [e for e in self.traj.events if t - EVENT_MARKER_SECONDS <= e.t <= t]
+        for kind, marker in (
+            ("touchdown", self.touchdown_marker),
+            ("takeoff", self.takeoff_marker),
+        ):
+            events = [e for e in recent if e.kind == kind]
+            if events:
+                marker.position = (events[-1].foot_x, 0.0, 0.03)
+            self._set_visible(marker, bool(events))
+
+
+@dataclass
+class Session:
+    """One browser tab: its trajectory, playback state and (once connected) its viser client."""
+
+    sid: str
+    traj: object | None = None
+    seq: int = -1  # sequence number of the loaded trajectory; older loads are dropped
+    playing: bool = True
+    speed: float = 1.0
+    loop: bool = True
+    t: float = 0.0  # animation time, s
+    client: object | None = None
+    drawing: WalkerDrawing | None = None
+    frames: int = 0  # frames drawn for this tab
+    lock: threading.RLock = field(default_factory=threading.RLock)
+
+    @property
+    def t_end(self) -> float:
+        return float(self.traj.t[-1]) if self.traj is not None and len(self.traj.t) else 0.0
+
+    def load(self, traj, seq: int) -> bool:
+        """Show a new trajectory (from the start) unless a newer one was loaded already."""
+        with self.lock:
+            if seq <= self.seq:
+                return False
+            self.traj, self.seq = traj, seq
+            self.t = min(self.t, self.t_end) if self.drawing is not None else 0.0
+            self._rebuild()
+            return True
+
+    def attach(self, client) -> None:
+        with self.lock:
+            self.client = client
+            self._rebuild()
+
+    def detach(self, client) -> None:
+        with self.lock:
+            if self.client is client:
+                self.client, self.drawing = None, None
+
+    def _rebuild(self) -> None:
+        if self.client is None or self.traj is None:
+            return
+        with self.client.atomic():
+            self.client.scene.reset()
+            self.drawing = WalkerDrawing(self.client.scene, self.traj)
+            self.drawing.draw(self.t)
+
+    def control(self, msg: dict) -> None:
+        """Apply a playback message from the page: play, pause, speed, loop, seek (ValueError if
+        a value is bad)."""
+        kind = msg.get("type")
+        with self.lock:
+            if kind == "play":
+                if self.t >= self.t_end:
+                    self.t = 0.0
+                self.playing = True
+            elif kind == "pause":
+                self.playing = False
+            elif kind == "speed":
+                speed = float(msg.get("value", 0))
+                if not 0.25 <= speed <= 4.0:
+                    raise ValueError(f"speed = {speed:g} is out of range: need 0.25 <= speed <= 4")
+                self.speed = speed
+            elif kind == "loop":
+                self.loop = bool(msg.get("value"))
+            elif kind == "seek":
+                t = float(msg.get("t", 0))
+                if not math.isfinite(t):
+                    raise ValueError("seek t must be a finite number of seconds")
+                self.t = min(max(t, 0.0), self.t_end)
+                self._draw()
+            else:
+                raise ValueError(
+                    f"unknown control message type {kind!r}: need play, pause, speed, loop or seek"
+                )
+
+    def advance(self, dt_wall: float) -> None:
+        """Move the animation on by dt_wall seconds of wall time and draw the frame."""
+        with self.lock:
+            if self.playing and self.traj is not None:
+                self.t += dt_wall * self.speed
+                if self.t >= self.t_end:
+                    if self.loop and self.t_end > 0:
+                        self.t = 0.0
+                    else:
+                        self.t, self.playing = self.t_end, False
+                self._draw()
+
+    def _draw(self) -> None:
+        if self.drawing is None or self.client is None:
+            return
+        with self.client.atomic():
+            self.drawing.draw(self.t)
+        self.frames += 1
+
+    def state(self) -> dict:
+        return {
+            "t": self.t,
+            "t_end": self.t_end,
+            "playing": self.playing,
+            "speed": self.speed,
+            "loop": self.loop,
+            "seq": self.seq,
+            "connected": self.client is not None,
+        }
+
+
+class SceneHost:
+    """The viser server, the sessions and the animator thread (start() / stop())."""
+
+    def __init__(self, frame_rate: float = FRAME_RATE) -> None:
+        self.frame_rate = frame_rate
+        self.sessions: dict[str, Session] = {}
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self.server: viser.ViserServer | None = None
+        self._thread: threading.Thread | None = None
+        self.frame_seconds = 0.0  # total time spent drawing frames, s (for benchmarks)
+
+    @property
+    def port(self) -> int:
+        assert self.server is not None, "SceneHost not started"
+        return self.server.get_port()
+
+    def start(self) -> None:
+        with contextlib.redirect_stdout(None):  # viser 1.1.1 prints a banner even when quiet
+            self.server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+        self.server.gui.configure_theme(show_logo=False, show_share_button=False, dark_mode=False)
+        self.server.scene.set_up_direction("+z")
+        self.server.gui.main_panel.minimize()
+        self.server.initial_camera.position = (0.9, -2.7, 1.25)
+        self.server.initial_camera.look_at = (0.35, 0.0, 0.6)
+        self.server.on_client_connect(self._on_connect)
+        self.server.on_client_disconnect(self._on_disconnect)
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._animate, name="walker-animator", daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=5)
+            self._thread = None
+        if self.server is not None:
+            with contextlib.redirect_stdout(None):
+                self.server.stop()
+            self.server = None
+        self.sessions.clear()
+
+    # ----- sessions -----
+    def open_session(self, sid: str) -> Session:
+        with self._lock:
+            session = self.sessions.get(sid)
+            if session is None:
+                session = self.sessions[sid] = Session(sid)
+                self._attach_waiting_client(session)
+            return session
+
+    def close_session(self, sid: str) -> None:
+        with self._lock:
+            session = self.sessions.pop(sid, None)
+        if session is not None and session.client is not None:
+            client = session.client
+            session.detach(client)
+            with contextlib.suppress(Exception):
+                client.scene.reset()
+
+    def get(self, sid: str) -> Session | None:
+        return self.sessions.get(sid)
+
+    def _session_id_of(self, client) -> str | None:
+        """The session id in the path the relay connected with (`/session/{id}`)."""
+        conn = self.server._websock_server._live_connections.get(client.client_id)
+        path = getattr(getattr(conn, "request", None), "path", "") or ""
+        prefix = "/session/"
+        return path[len(prefix) :].split("?")[0] if path.startswith(prefix) else None
+
+    def _on_connect(self, client) -> None:
+        sid = self._session_id_of(client)
+        with self._lock:
+            session = self.sessions.get(sid) if sid else None
+        if session is not None:
+            session.attach(client)
+
+    def _attach_waiting_client(self, session: Session) -> None:
+        if self.server is None:
+            return
+        for client in self.server.get_clients().values():
+            if self._session_id_of(client) == session.sid:
+                session.attach(client)
+
+    def _on_disconnect(self, client) -> None:
+        for session in list(self.sessions.values()):
+            session.detach(client)
+
+    def viser_clients(self) -> int:
+        return len(self.server.get_clients()) if self.server is not None else 0
+
+    # ----- animation -----
+    def _animate(self) -> None:
+        period = 1.0 / self.frame_rate
+        last = time.perf_counter()
+        while not self._stop.is_set():
+            now = time.perf_counter()
+            dt, last = now - last, now
+            for session in list(self.sessions.values()):
+                try:
+                    session.advance(dt)
+                except Exception:  # a tab that vanished mid-frame: its session closes soon
+                    continue
+            self.frame_seconds += time.perf_counter() - now
+            self._stop.wait(max(0.0, period - (time.perf_counter() - now)))

@@ -1,0 +1,42 @@
+// Talking to the server: JSON requests with clear errors, and the message banner of the page.
+
+export class ApiError extends Error {}
+
+/** fetch JSON; throws ApiError with the server's `detail` (or "unreachable"), AbortError as is. */
+export async function requestJSON(path, { method = "GET", body, signal } = {}) {
+  let response;
+  try {
+    response = await fetch(path, {
+      method,
+      headers: body === undefined ? {} : { "Content-Type": "application/json" },
+      body: body === undefined ? undefined : JSON.stringify(body),
+      signal,
+    });
+  } catch (err) {
+    if (err.name === "AbortError") throw err;
+    throw new ApiError(`The server is unreachable (${method} ${path}): ${err.message}. Is "walker serve" running?`);
+  }
+  const text = await response.text();
+  let data = null;
+  try { data = text ? JSON.parse(text) : null; } catch { data = null; }
+  if (!response.ok) {
+    const detail = data && data.detail ? data.detail : `HTTP ${response.status}`;
+    throw new ApiError(`${method} ${path} failed: ${detail}`);
+  }
+  return data;
+}
+
+const banner = () => document.getElementById("message");
+
+/** Show a message in the page's banner (kind "error" for now). */
+export function showMessage(text) {
+  const el = banner();
+  el.textContent = text;
+  el.hidden = false;
+}
+
+export function clearMessage() {
+  const el = banner();
+  el.textContent = "";
+  el.hidden = true;
+}

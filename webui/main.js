@@ -1,0 +1,185 @@
+// The dashboard page: sliders -> /api/figures (debounced, stale answers dropped) -> panels,
+// readout and this tab's 3D scene; playback over the session websocket; gaits and the map.
+
+import { ApiError, clearMessage, requestJSON, showMessage } from "./api.js";
+import { Controls, paramsFromURL, writeURL } from "./controls.js";
+import { Panels } from "./panels.js";
+import { Session, newSessionId } from "./session.js";
+import { StabilityMap } from "./stability.js";
+
+const SAMPLE_DT = 0.005; // s, the run behind the scene and the panels
+const SLIDER_DEBOUNCE_MS = 30;
+const GAITS_DEBOUNCE_MS = 250;
+
+// Exposed for the browser tests and for curious students (read-only use).
+const state = (window.walkerDashboard = {
+  sid: newSessionId(), seq: 0, applied: -1, rendered: 0, result: null, gaits: null,
+  t: 0, playing: true,
+});
+let inflight = null, gaitsInflight = null, timer = null, gaitsTimer = null;
+let controls, panels, session, map;
+
+const $ = (id) => document.getElementById(id);
+const fmt = (v, digits = 3, unit = "") => (v === null || v === undefined || !Number.isFinite(v) ? "-" : `${v.toFixed(digits)}${unit ? " " + unit : ""}`);
+
+function fail(err) {
+  if (err && err.name === "AbortError") return;
+  showMessage(err instanceof Error ? err.message : String(err));
+}
+
+function simulateBody(p) {
+  return { touchdown_angle: p.touchdown_angle, stiffness: p.stiffness, energy: p.energy,
+           duration: p.duration, sample_dt: SAMPLE_DT };
+}
+
+function schedule(delay) {
+  clearTimeout(timer);
+  timer = setTimeout(runFigures, delay);
+}
+
+async function runFigures() {
+  const seq = ++state.seq;
+  if (inflight) inflight.abort();
+  const controller = (inflight = new AbortController());
+  const params = controls.params();
+  try {
+    const res = await requestJSON(`/api/figures?session=${state.sid}&seq=${seq}`, {
+      method: "POST", body: simulateBody(params), signal: controller.signal });
+    if (seq < state.applied) return; // a newer answer is already shown
+    state.applied = seq;
+    state.result = res;
+    clearMessage();
+    if (state.notice) { showMessage(state.notice); state.notice = null; }
+    showReadout(res);
+    $("scrubber").max = res.t_end;
+    await panels.render(res.figures, res.cursor);
+    state.rendered = seq;
+    document.body.dataset.rendered = String(seq);
+    clearTimeout(gaitsTimer);
+    gaitsTimer = setTimeout(() => runGaits(params, seq), GAITS_DEBOUNCE_MS);
+  } catch (err) {
+    fail(err);
+  } finally {
+    if (inflight === controller) inflight = null;
+  }
+}
+
+function outcomeText(res) {
+  const m = res.metrics;
+  if (res.status === "completed") {
+    return [`${res.gait === "none" ? "no step taken" : res.gait} for ${fmt(res.duration, 0, "s")} (${m.steps} steps)`, "ok"];
+  }
+  const what = { fell: "fell", reversed: "moved backwards", event_limit: "stopped (event limit)",
+                 integration_failed: "integration failed" }[res.status] || res.status;
+  return [`${what} after ${m.steps} steps at t = ${fmt(m.end_time, 2, "s")} (${res.gait})`, "fell"];
+}
+
+function showReadout(res) {
+  const [text, cls] = outcomeText(res);
+  const out = $("outcome");
+  out.textContent = text;
+  out.className = `outcome ${cls}`;
+  out.dataset.status = res.status;
+  const m = res.metrics;
+  const rows = [
+    ["mean speed", fmt(m.mean_speed, 4, "m/s")], ["max speed", fmt(m.max_speed, 4, "m/s")],
+    ["step duration", fmt(m.mean_step_duration, 4, "s")], ["step length", fmt(m.mean_step_length, 4, "m")],
+    ["double support", m.double_support_fraction === null ? "-" : `${(100 * m.double_support_fraction).toFixed(1)} %`],
+    ["energy drift", m.energy_drift === null ? "-" : `${m.energy_drift.toExponential(2)} J`],
+  ];
+  $("metrics").innerHTML = rows.map(([k, v]) => `<dt>${k}</dt><dd data-metric="${k}">${v}</dd>`).join("");
+  const base = `/api/dashboard/sessions/${state.sid}`;
+  $("download-csv").href = `${base}/trajectory.csv?seq=${state.applied}`;
+  $("download-json").href = `${base}/trajectory.json?seq=${state.applied}`;
+  $("download-html").href = `${base}/animation.html?seq=${state.applied}`;
+}
+
+async function runGaits(params, seq) {
+  if (gaitsInflight) gaitsInflight.abort();
+  const controller = (gaitsInflight = new AbortController());
+  const body = { touchdown_angle: params.touchdown_angle, stiffness: params.stiffness, energy: params.energy };
+  $("stability").textContent = "searching for periodic gaits...";
+  try {
+    const [gaits, fig] = await Promise.all([
+      requestJSON("/api/gaits", { method: "POST", body: { ...body, convergence: true }, signal: controller.signal }),
+      requestJSON("/api/figures/gaits", { method: "POST", body: simulateBody(params), signal: controller.signal })
+        .catch((err) => { if (err.name === "AbortError") throw err; return null; }),
+    ]);
+    if (seq !== state.applied) return;
+    state.gaits = gaits;
+    showStability(gaits);
+    if (fig && fig.fig7) await panels.renderOne("fig7", fig.fig7);
+  } catch (err) {
+    if (err.name === "AbortError") return;
+    $("stability").textContent = err instanceof ApiError ? err.message : String(err);
+  }
+}
+
+function showStability(res) {
+  const gaits = res.gaits || [];
+  const el = $("stability");
+  if (!gaits.length) {
+    el.innerHTML = "<p>No periodic walking gait at these parameters.</p>";
+    return;
+  }
+  const conv = res.convergence;
+  const rows = gaits.map((g, i) => `<tr class="${g.stable ? "stable" : ""}"><td>${i + 1}</td>
+    <td>${g.symmetric ? "symmetric" : "asymmetric"}</td><td>${fmt(g.spectral_radius, 4)}</td>
+    <td>${g.stable ? "stable" : "unstable"}</td></tr>`).join("");
+  let verdict = "The run from the assignment's start does not settle on any of them.";
+  if (conv && conv.gait_index !== null && conv.gait_index !== undefined) {
+    const g = gaits[conv.gait_index];
+    const after = conv.converged_after_steps;
+    verdict = `The run converges to gait ${conv.gait_index + 1} (${g.stable ? "stable" : "unstable"}, ${g.symmetric ? "symmetric" : "asymmetric"})${after !== null && after !== undefined ? ` after ${after} steps` : ""}.`;
+  }
+  el.innerHTML = `<table><tr><th>gait</th><th>kind</th><th>rho</th><th></th></tr>${rows}</table><p id="verdict">${verdict}</p>`;
+}
+
+function onState(msg) {
+  state.t = msg.t;
+  state.playing = msg.playing;
+  $("clock").textContent = `${msg.t.toFixed(2)} / ${msg.t_end.toFixed(2)} s`;
+  if (!state.scrubbing) $("scrubber").value = msg.t;
+  $("play").textContent = msg.playing ? "Pause" : "Play";
+  panels.setTime(msg.t);
+}
+
+function bindPlayback() {
+  $("play").addEventListener("click", () => session.send({ type: state.playing ? "pause" : "play" }));
+  $("speed").addEventListener("change", (e) => session.send({ type: "speed", value: Number(e.target.value) }));
+  $("loop").addEventListener("change", (e) => session.send({ type: "loop", value: e.target.checked }));
+  const scrub = $("scrubber");
+  scrub.addEventListener("input", () => { state.scrubbing = true; session.send({ type: "seek", t: Number(scrub.value) }); });
+  scrub.addEventListener("change", () => { state.scrubbing = false; });
+}
+
+async function main() {
+  let defaults;
+  try {
+    defaults = await requestJSON("/api/defaults");
+  } catch (err) {
+    fail(err);
+    return;
+  }
+  panels = new Panels((t) => session.send({ type: "seek", t }));
+  session = new Session(state.sid, {
+    onState,
+    onError: showMessage,
+    onOpen: (attempt) => { if (attempt > 0) { clearMessage(); schedule(0); } },
+  });
+  session.attachViewer($("viewer"));
+  map = new StabilityMap({ onPick: (p) => controls.set(p, "map"), onError: showMessage });
+  controls = new Controls($("sliders"), defaults.fields, (params, source) => {
+    writeURL(params);
+    map.setParams(params);
+    schedule(source === "slider" ? SLIDER_DEBOUNCE_MS : 0);
+  });
+  $("reset").addEventListener("click", () => controls.set(controls.defaults(), "reset"));
+  bindPlayback();
+  const { values, problems } = paramsFromURL(controls);
+  if (problems.length) state.notice = problems.join("; ");
+  controls.set(values, "url");
+  addEventListener("pagehide", () => session.close());
+}
+
+main();
