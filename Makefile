@@ -31,5 +31,9 @@ test: lint
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_simulate.py
 
+# Builds the Dockerfile with podman (../shared/tools/container-smoke.sh) and checks the container.
+docker-test:
+	bash scripts/docker_test.sh
+
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache test-output
