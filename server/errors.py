@@ -14,7 +14,7 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from .encoding import ORJSONResponse, dumps
 from .limits import MAX_BODY_BYTES
-from .schemas import ALLOWED
+from .schemas import ALLOWED, ErrorResponse
 
 _LEADING_FIELD = re.compile(r"^([a-z_][a-z0-9_.]*)(?=[ :])")
 
@@ -78,10 +78,51 @@ async def _http_error(_: Request, exc: StarletteHTTPException) -> ORJSONResponse
 
 
 def install_handlers(app: FastAPI) -> None:
+    """The handlers, the guard, and an OpenAPI document that says what they return."""
     app.add_exception_handler(RequestValidationError, _validation_error)
     app.add_exception_handler(ValueError, _value_error)
     app.add_exception_handler(StarletteHTTPException, _http_error)
     app.add_middleware(RequestGuard)
+    default_openapi = app.openapi
+
+    def openapi() -> dict[str, Any]:
+        if app.openapi_schema is None:
+            app.openapi_schema = document_errors(default_openapi())
+        return app.openapi_schema
+
+    app.openapi = openapi  # type: ignore[method-assign]
+
+
+_GUARD_RESPONSES = {
+    "400": "The body is not UTF-8 JSON text.",
+    "413": f"Request body larger than {MAX_BODY_BYTES} bytes.",
+    "415": "Content-Type is not application/json.",
+    "422": "A field is missing, malformed or out of range.",
+}
+
+
+def document_errors(spec: dict[str, Any]) -> dict[str, Any]:
+    """Every 4xx of every route, including routes other parts add, has the ErrorResponse shape
+    (FastAPI's default `HTTPValidationError` is replaced), and every /api/ POST, PUT or PATCH
+    lists the guard's 400 / 413 / 415."""
+    schemas = spec.setdefault("components", {}).setdefault("schemas", {})
+    model = ErrorResponse.model_json_schema(ref_template="#/components/schemas/{model}")
+    schemas.update(model.pop("$defs", {}))
+    schemas["ErrorResponse"] = model
+    ref = {"$ref": "#/components/schemas/ErrorResponse"}
+    if "HTTPValidationError" in schemas:
+        schemas["HTTPValidationError"] = ref
+    for path, item in spec.get("paths", {}).items():
+        for method, op in item.items():
+            if not isinstance(op, dict) or "responses" not in op:
+                continue
+            if path.startswith("/api/") and method in ("post", "put", "patch"):
+                for code, text in _GUARD_RESPONSES.items():
+                    op["responses"].setdefault(
+                        code,
+                        {"description": text, "content": {"application/json": {"schema": ref}}},
+                    )
+    return spec
 
 
 class RequestGuard:
