@@ -29,7 +29,7 @@ def test_matches_reference(alpha, k, energy, status, gait):
     theirs = [(kind, leg) for _, kind, leg, _ in ref.events]
     assert ours == theirs
     assert len(ours) > 0
-    np.testing.assert_allclose([e.t for e in traj.events], [e[0] for e in ref.events], atol=1e-8)
+    np.testing.assert_allclose([e.t for e in traj.events], [e[0] for e in ref.events], atol=1e-9)
     np.testing.assert_allclose(
         [e.foot_x for e in traj.events], [e[3] for e in ref.events], atol=1e-8
     )
