@@ -6,8 +6,19 @@ Public API::
     traj = simulate(WalkerParams(touchdown_angle=68.0, stiffness=10_000.0, energy=810.0), 100.0)
 """
 
+from .basin import Basin, basin_of_attraction
+from .convergence import GaitConvergence, gait_of
+from .gaits import PeriodicGait, find_gaits
 from .params import PARAM_RANGES, WalkerParams
+from .return_map import StepResult, return_map
 from .simulate import simulate
+from .stability_map import (
+    CLASSIFICATIONS,
+    MapCancelled,
+    StabilityMap,
+    stability_map,
+    stability_map_energy,
+)
 from .start import ASSIGNMENT_START, StartState
 from .trajectory import (
     GAITS,
@@ -39,4 +50,17 @@ __all__ = [
     "WalkerParams",
     "__version__",
     "simulate",
+    "Basin",
+    "CLASSIFICATIONS",
+    "GaitConvergence",
+    "MapCancelled",
+    "PeriodicGait",
+    "StabilityMap",
+    "StepResult",
+    "basin_of_attraction",
+    "find_gaits",
+    "gait_of",
+    "return_map",
+    "stability_map",
+    "stability_map_energy",
 ]

@@ -1,0 +1,188 @@
+"""Period-1 walking gaits: fixed points of the VLO return map and their Floquet multipliers.
+
+`find_gaits(params)` runs the systematic search of `_gait_kernels.search_gaits` (symmetric scan
+on dy = 0, a grid of Newton seeds, forward iteration), then for each fixed point computes the
+Jacobian of the return map by central differences at two step sizes combined by Richardson
+extrapolation, its two eigenvalues (the step-to-step Floquet multipliers), and the one-step
+trajectory.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import _gait_kernels as gk
+from .params import WalkerParams
+from .simulate import simulate
+from .start import StartState
+from .trajectory import Trajectory
+
+# search settings (see `_gait_kernels.search_gaits`)
+N_COARSE = 9
+N_FINE = 16
+N_SYMMETRIC = 24
+SETTLE_STEPS = 40
+RTOL = 1e-12  # integration tolerance of the fixed points and of the Jacobian
+SEED_RTOL = 1e-9  # integration tolerance of the seed grids and scans
+RESIDUAL_TOLERANCE = 1e-11  # |P(s) - s| at an accepted fixed point, m and m/s
+JACOBIAN_STEP = 1e-4  # central-difference step (and half of it, for Richardson), m and m/s
+SYMMETRIC_TOLERANCE = 1e-8  # |dy| at VLO below which a gait counts as symmetric, m/s
+TRAJECTORY_DT = 1e-3  # s
+
+
+@dataclass(frozen=True, slots=True)
+class GaitRow:
+    """The numbers of one periodic gait, without its trajectory (what the stability map keeps)."""
+
+    y: float
+    dy: float
+    dx: float
+    step_duration: float
+    step_length: float
+    double_support_time: float
+    residual: float
+    eigenvalues: tuple[complex, complex]
+
+    @property
+    def spectral_radius(self) -> float:
+        return max(abs(e) for e in self.eigenvalues)
+
+
+@dataclass(frozen=True, slots=True)
+class PeriodicGait:
+    """A period-1 walking gait, described at its vertical leg orientation (VLO) state.
+
+    y, dy, dx: VLO state (m, m/s, m/s); step_duration (s) and step_length (m, between
+    consecutive stance feet) of one step; mean_speed = step_length / step_duration (m/s);
+    double_support_fraction of the step; peak_vertical_force of a leg (body weights, over the
+    1 ms samples of the step); eigenvalues: the two Floquet multipliers of the step-to-step map
+    (largest modulus first); spectral_radius = max |eigenvalue|; stable = spectral_radius < 1;
+    symmetric = |dy| < 1e-8 at VLO (the step is time-reversal symmetric about VLO);
+    residual = |P(s) - s| at the fixed point; trajectory: one step, VLO to next VLO, sampled at
+    1 ms.
+    """
+
+    params: WalkerParams
+    y: float
+    dy: float
+    dx: float
+    step_duration: float
+    step_length: float
+    mean_speed: float
+    double_support_fraction: float
+    peak_vertical_force: float
+    eigenvalues: tuple[complex, complex]
+    spectral_radius: float
+    stable: bool
+    symmetric: bool
+    residual: float
+    trajectory: Trajectory = field(repr=False, compare=False)
+
+    @property
+    def start(self) -> StartState:
+        """The VLO state as a StartState (leg 1 in stance at x = 0)."""
+        return StartState(x=0.0, y=self.y, dy=self.dy, foot_1=0.0, foot_2=None)
+
+    def to_dict(self, include_trajectory: bool = False) -> dict:
+        """JSON-safe dict; eigenvalues as [{"re": .., "im": ..}, ..]."""
+        out = {
+            "y": self.y,
+            "dy": self.dy,
+            "dx": self.dx,
+            "step_duration": self.step_duration,
+            "step_length": self.step_length,
+            "mean_speed": self.mean_speed,
+            "double_support_fraction": self.double_support_fraction,
+            "peak_vertical_force": self.peak_vertical_force,
+            "eigenvalues": [{"re": float(e.real), "im": float(e.imag)} for e in self.eigenvalues],
+            "spectral_radius": self.spectral_radius,
+            "stable": self.stable,
+            "symmetric": self.symmetric,
+            "residual": self.residual,
+        }
+        if include_trajectory:
+            out["trajectory"] = self.trajectory.to_dict()
+        return out
+
+
+def eigenvalues_of(jac: np.ndarray) -> tuple[complex, complex]:
+    """Both eigenvalues of a 2 x 2 matrix, largest modulus first."""
+    ev = np.linalg.eigvals(jac)
+    ev = sorted((complex(e) for e in ev), key=lambda e: (-abs(e), -e.imag))
+    return ev[0], ev[1]
+
+
+def floquet_jacobian(
+    params: WalkerParams, y: float, dy: float, h: float = JACOBIAN_STEP, rtol: float = RTOL
+) -> np.ndarray:
+    """Jacobian (2 x 2) of the VLO return map at (y, dy) by Richardson-extrapolated central
+    differences (steps h and h/2). NaN if a perturbed step is not a walking step."""
+    jac = np.empty((2, 2))
+    ok = gk.jacobian_c(params.as_array(), params.energy, y, dy, h, rtol, rtol, jac)
+    if not ok:
+        jac[:] = np.nan
+    return jac
+
+
+def gait_rows(params: WalkerParams, rtol: float = RTOL) -> tuple[list[GaitRow], np.ndarray]:
+    """The periodic gaits' numbers at `params` (unsorted) and the search statistics
+    [step-map calls outside Newton, seed steps with flight, valid seed steps, walking seed steps].
+    """
+    par = params.as_array()
+    found = np.zeros((gk.MAX_GAITS, gk.N_COLS))
+    stats = np.zeros(4)
+    n = gk.search_gaits_c(
+        par, params.energy, N_COARSE, N_FINE, N_SYMMETRIC, SETTLE_STEPS,
+        rtol, rtol, SEED_RTOL, RESIDUAL_TOLERANCE, found, stats,
+    )  # fmt: skip
+    rows = []
+    jac = np.empty((2, 2))
+    for i in range(n):
+        y, dy = found[i, gk.COL_Y], found[i, gk.COL_DY]
+        if not gk.jacobian_c(par, params.energy, y, dy, JACOBIAN_STEP, rtol, rtol,
+                             jac):  # fmt: skip
+            continue  # on the edge of the walking region: its stability is not defined
+        rows.append(
+            GaitRow(
+                y=float(y),
+                dy=float(dy),
+                dx=float(found[i, gk.COL_DX]),
+                step_duration=float(found[i, gk.COL_DURATION]),
+                step_length=float(found[i, gk.COL_LENGTH]),
+                double_support_time=float(found[i, gk.COL_DOUBLE]),
+                residual=float(found[i, gk.COL_RESIDUAL]),
+                eigenvalues=eigenvalues_of(jac),
+            )  # fmt: skip
+        )
+    return rows, stats
+
+
+def _gait_from_row(params: WalkerParams, row: GaitRow) -> PeriodicGait:
+    start = StartState(x=0.0, y=row.y, dy=row.dy, foot_1=0.0, foot_2=None)
+    traj = simulate(params, duration=row.step_duration, sample_dt=TRAJECTORY_DT, start=start)
+    bw = params.body_weight
+    peak = max(float(np.max(leg.force_y)) for leg in traj.legs) / bw
+    radius = row.spectral_radius
+    return PeriodicGait(
+        params=params, y=row.y, dy=row.dy, dx=row.dx, step_duration=row.step_duration,
+        step_length=row.step_length, mean_speed=row.step_length / row.step_duration,
+        double_support_fraction=row.double_support_time / row.step_duration,
+        peak_vertical_force=peak, eigenvalues=row.eigenvalues, spectral_radius=radius,
+        stable=bool(radius < 1.0), symmetric=bool(abs(row.dy) < SYMMETRIC_TOLERANCE),
+        residual=row.residual, trajectory=traj,
+    )  # fmt: skip
+
+
+def find_gaits(params: WalkerParams) -> list[PeriodicGait]:
+    """Every period-1 walking gait the search finds at `params`, most stable first.
+
+    See the README ("Gait analysis and stability maps") for the search region and what it can
+    miss. An empty list means no periodic walking gait was found.
+    """
+    if not isinstance(params, WalkerParams):
+        raise ValueError(f"params must be a WalkerParams, got {type(params).__name__}")
+    rows, _ = gait_rows(params)
+    rows.sort(key=lambda r: (r.spectral_radius, r.y, r.dy))
+    return [_gait_from_row(params, r) for r in rows]
