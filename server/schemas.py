@@ -449,6 +449,7 @@ class GaitOut(BaseModel):
     spectral_radius: float
     stable: bool
     symmetric: bool
+    residual: float | None = Field(None, description="|P(s) - s| at the fixed point.")
     trajectory: dict | None = Field(None, description="One step, if include_trajectory.")
 
 
@@ -457,7 +458,13 @@ class ConvergenceOut(BaseModel):
 
     gait_index: int | None = Field(description="Index into `gaits`, or null.")
     converged: bool
-    converged_after_steps: int | None
+    converged_after_steps: int | None = Field(
+        description="VLO crossings until the run stays within `tolerance` of the gait."
+    )
+    distances: list[float] = Field(
+        description="Distance of each VLO state of the run from that gait (m, m/s)."
+    )
+    tolerance: float
     duration: float = Field(description="Length of the checked run, s.")
     status: str = Field(description="How that run ended.")
 
