@@ -49,6 +49,7 @@ WEBUI_DIR = (Path(__file__).parent / "webui").resolve()  # server/webui -> ../we
 PLOTLY_JS = Path(__import__("plotly").__file__).parent / "package_data" / "plotly.min.js"
 VISER_CLIENT = Path(viser.__file__).parent / "client" / "build" / "index.html"
 MAX_FIGURE_POINTS = 2000  # samples per time series sent to the page
+POOL_THREAD = re.compile(r".*_\d+$")  # ThreadPoolExecutor workers: shared pools, not per tab
 SESSION_ID = re.compile(r"^[A-Za-z0-9_-]{8,64}$")
 TIME_PUSH_SECONDS = 0.05  # how often a tab is told its animation time
 
@@ -208,6 +209,27 @@ def _export_html(traj) -> str:
 
 
 _EXPORT_LOCK = threading.Lock()
+
+
+def _session_detail(session: scene.Session) -> dict:
+    traj = session.traj
+    params = (
+        None
+        if traj is None
+        else {
+            "touchdown_angle": traj.params.touchdown_angle,
+            "stiffness": traj.params.stiffness,
+            "energy": traj.params.energy,
+            "duration": traj.duration,
+        }
+    )
+    outcome = getattr(session.drawing, "outcome", None)
+    return {
+        **session.state(),
+        "params": params,
+        "status": None if traj is None else traj.status,
+        "outcome_label": outcome is not None,
+    }
 
 
 def mount(app: FastAPI) -> None:
@@ -383,6 +405,14 @@ def mount(app: FastAPI) -> None:
             "viser_clients": host.viser_clients() if host else 0,
             "relays": stats.open if stats else 0,
             "threads": threading.active_count(),
+            "own_threads": sorted(
+                t.name
+                for t in threading.enumerate()
+                if not (t.name.startswith("AnyIO worker") or POOL_THREAD.match(t.name))
+            ),
+            "session_detail": {sid: _session_detail(s) for sid, s in host.sessions.items()}
+            if host
+            else {},
             "gaits_available": _gaits_available(),
             "frames": {sid: s.frames for sid, s in host.sessions.items()} if host else {},
         }
