@@ -204,26 +204,26 @@ def build_report(
     timings: dict[str, float] = {}
 
     t0 = time.perf_counter()
-    say(f"simulating {duration:g} s")
-    traj = simulate(params, duration=duration, sample_dt=sample_dt)
+    traj = simulate(params, duration=duration, sample_dt=sample_dt)  # validates the arguments
     short = traj
     if traj.duration > SHORT_WINDOW:
         short = simulate(params, duration=SHORT_WINDOW, sample_dt=sample_dt)
     timings["simulate"] = time.perf_counter() - t0
+    say(f"simulated {traj.duration:g} s: {traj.status}, {traj.gait} ({timings['simulate']:.1f} s)")
 
     t0 = time.perf_counter()
-    say("finding the periodic gaits")
     gaits = list(walker_core.find_gaits(params))
     convergence = walker_core.gait_of(traj, gaits) if gaits else None
     timings["gaits"] = time.perf_counter() - t0
+    say(f"found {len(gaits)} periodic gaits ({timings['gaits']:.1f} s)")
 
     smap = None
     if map_size:
         t0 = time.perf_counter()
-        say(f"stability map, {map_size} x {map_size} cells")
         angles, stiffnesses = map_axes(params, map_size)
         smap = walker_core.stability_map(params.energy, angles, stiffnesses, base_params=params)
         timings["stability_map"] = time.perf_counter() - t0
+        say(f"stability map, {map_size} x {map_size} cells ({timings['stability_map']:.1f} s)")
 
     t0 = time.perf_counter()
     figures = build_figures(traj, gaits=gaits, convergence=convergence, max_points=MAX_POINTS)

@@ -57,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
 
     def progress(message: str) -> None:
-        print(f"  {message} ...", file=sys.stderr, flush=True)
+        print(f"  {message}", file=sys.stderr, flush=True)
 
     report = build_report(
         params,
