@@ -43,6 +43,8 @@ class Connection:
         self.writer: asyncio.StreamWriter | None = None
 
     async def request(self, method: str, path: str, body: bytes = b"") -> tuple[int, bytes]:
+        if self.reader is not None and self.reader.at_eof():  # the server closed an idle one
+            self.close()
         if self.writer is None:
             self.reader, self.writer = await asyncio.open_connection(self.host, self.port)
         head = (
@@ -66,6 +68,7 @@ class Connection:
     def close(self) -> None:
         if self.writer is not None:
             self.writer.close()
+        self.reader = self.writer = None
 
 
 def varied_request(rng: random.Random) -> dict:
@@ -147,6 +150,7 @@ async def map_phase(host, port, size, seconds):
     job = json.loads(data)
     await asyncio.sleep(1.0)  # let the pool start and the cells flow
     lat, errors = await health_probe(host, port, seconds)
+    conn.close()  # idle past the keep-alive timeout
     _, data = await conn.request("GET", f"/api/stability-maps/{job['id']}")
     state = json.loads(data)
     await conn.request("DELETE", f"/api/stability-maps/{job['id']}")

@@ -73,9 +73,16 @@ def runtime(app: FastAPI) -> Runtime:
     return rt
 
 
+def warm_up() -> None:
+    """Load the compiled kernels (numba's cache) before the first request needs them."""
+    simulate(WalkerParams(), 1.0, 0.01)
+    walker_core.find_gaits(WalkerParams())
+
+
 @asynccontextmanager
 async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     rt = runtime(app)
+    await rt.run(warm_up)
     try:
         yield
     finally:
