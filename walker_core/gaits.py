@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import _gait_kernels as gk
+from ._engine import SECTION_APEX
 from .params import WalkerParams
 from .simulate import simulate
 from .start import StartState
@@ -124,6 +125,41 @@ def floquet_jacobian(
     if not ok:
         jac[:] = np.nan
     return jac
+
+
+def section_multipliers(
+    params: WalkerParams, gait: PeriodicGait, section: str = "apex", h: float = JACOBIAN_STEP
+) -> tuple[complex, complex]:
+    """Floquet multipliers of `gait` computed on another Poincare section.
+
+    section "apex": the return map of (x - foot, y) at the single-support apex (dy = 0 going
+    down), at the gait's first apex with the other leg in stance; section "vlo": the VLO map.
+    The multipliers do not depend on the section (the fixed point's coordinates do).
+    """
+    if section == "vlo":
+        return eigenvalues_of(floquet_jacobian(params, gait.y, gait.dy, h))
+    if section != "apex":
+        raise ValueError(f"section = {section!r} is not known: use 'vlo' or 'apex'")
+    par = params.as_array()
+    apex = gk.section_step(par, params.energy, 0.0, gait.y, gait.dy, SECTION_APEX, RTOL, RTOL)
+    if apex[0] != gk.OK:
+        raise ValueError("this gait has no single-support apex with the other leg in stance")
+    u, y = apex[1], apex[2]
+
+    def step(du: float, dyy: float) -> np.ndarray:
+        r = gk.section_step(par, params.energy, u + du, y + dyy, 0.0, SECTION_APEX, RTOL, RTOL)
+        if r[0] != gk.OK:
+            raise ValueError("a perturbed apex step is not a walking step")
+        return np.array([r[1], r[2]])
+
+    jac = np.empty((2, 2))
+    for col in range(2):
+        levels = []
+        for hh in (h, 0.5 * h):
+            e = (hh, 0.0) if col == 0 else (0.0, hh)
+            levels.append((step(*e) - step(-e[0], -e[1])) / (2.0 * hh))
+        jac[:, col] = (4.0 * levels[1] - levels[0]) / 3.0
+    return eigenvalues_of(jac)
 
 
 def gait_rows(params: WalkerParams, rtol: float = RTOL) -> tuple[list[GaitRow], np.ndarray]:

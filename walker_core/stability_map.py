@@ -21,7 +21,9 @@ import json
 import math
 import multiprocessing
 import os
+import signal
 import threading
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -246,6 +248,11 @@ def _pool_context() -> multiprocessing.context.BaseContext:
     return multiprocessing.get_context("spawn")
 
 
+def _worker_init() -> None:
+    """Pool workers ignore Ctrl-C: the calling process cancels them."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _is_dask_client(executor: Any) -> bool:
     return type(executor).__module__.startswith("distributed") and hasattr(executor, "gather")
 
@@ -291,21 +298,27 @@ def _compute(
     if own:
         n_workers = workers or os.cpu_count() or 1
         n_workers = max(1, min(int(n_workers), len(chunks)))
-        executor = cf.ProcessPoolExecutor(max_workers=n_workers, mp_context=_pool_context())
+        context = _pool_context()
+        if context.get_start_method() == "fork":
+            gait_rows(base)  # compile (or load) the kernels once; the workers inherit them
+        executor = cf.ProcessPoolExecutor(
+            max_workers=n_workers, mp_context=context, initializer=_worker_init
+        )
     done_cells = 0
     try:
         if _is_dask_client(executor):
-            from distributed import wait as dask_wait
-
             futures = [executor.submit(_run_chunk, base_dict, names, c, pure=False) for c in chunks]
-            pending = set(futures)
+            pending = list(futures)
             while pending:
                 if cancelled():
-                    executor.cancel(list(pending))
+                    executor.cancel(pending)
                     raise MapCancelled("stability map cancelled")
-                finished = dask_wait(list(pending), timeout=0.1, return_when="FIRST_COMPLETED")
-                for fut in finished.done:
-                    pending.discard(fut)
+                finished = [fut for fut in pending if fut.done()]
+                if not finished:
+                    time.sleep(0.02)
+                    continue
+                for fut in finished:
+                    pending.remove(fut)
                     chunk_result = fut.result()
                     store(chunk_result)
                     done_cells += len(chunk_result)

@@ -1,0 +1,211 @@
+"""Periodic gaits: the assignment's gaits, fixed points, Floquet multipliers (two methods, two
+sections), time-reversal symmetry, convergence of the assignment's run, basin, CLI."""
+
+import json
+
+import numpy as np
+import pytest
+
+from server.cli import main
+from walker_core import (
+    Basin,
+    GaitConvergence,
+    PeriodicGait,
+    StartState,
+    WalkerParams,
+    basin_of_attraction,
+    find_gaits,
+    gait_of,
+    return_map,
+    simulate,
+)
+from walker_core import _gait_kernels as gk
+from walker_core.gaits import eigenvalues_of, floquet_jacobian, section_multipliers
+
+ASSIGNMENT = WalkerParams()  # 68 deg, 10 kN/m, 810 J
+OTHER = WalkerParams(touchdown_angle=69.0, stiffness=14000.0, energy=816.0)
+
+
+@pytest.fixture(scope="module")
+def gaits():
+    return find_gaits(ASSIGNMENT)
+
+
+@pytest.fixture(scope="module")
+def other_gaits():
+    return find_gaits(OTHER)
+
+
+def test_assignment_has_one_stable_asymmetric_and_two_unstable_symmetric_gaits(gaits):
+    assert len(gaits) == 3
+    assert all(isinstance(g, PeriodicGait) for g in gaits)
+    radii = [g.spectral_radius for g in gaits]
+    assert radii == sorted(radii)
+    stable = [g for g in gaits if g.stable]
+    assert len(stable) == 1 and stable[0] is gaits[0]
+    assert not gaits[0].symmetric and abs(gaits[0].dy) > 0.1
+    assert all(g.symmetric and not g.stable for g in gaits[1:])
+    g = gaits[0]
+    assert abs(g.y - 0.968514) < 1e-5 and abs(g.dy - 0.160419) < 1e-5
+    assert abs(g.spectral_radius - 0.894897) < 1e-5
+    # complex pair of multipliers, inside the unit circle
+    assert g.eigenvalues[0] == np.conj(g.eigenvalues[1]) and abs(g.eigenvalues[0].imag) > 0.1
+
+
+def test_fixed_points_map_to_themselves_within_1e_10(gaits, other_gaits):
+    for p, gs in ((ASSIGNMENT, gaits), (OTHER, other_gaits)):
+        assert gs
+        for g in gs:
+            r = return_map(p, g.y, g.dy)
+            assert r.ok
+            assert abs(r.y - g.y) < 1e-10 and abs(r.dy - g.dy) < 1e-10
+            assert abs(r.dx - g.dx) < 1e-10
+            assert abs(r.duration - g.step_duration) < 1e-9
+            assert g.residual < 1e-10
+
+
+def test_multipliers_agree_between_two_jacobian_methods(gaits, other_gaits):
+    """Richardson-extrapolated central differences (h = 1e-4, 5e-5) against plain central
+    differences at h = 1e-5."""
+    for p, gs in ((ASSIGNMENT, gaits), (OTHER, other_gaits)):
+        par = p.as_array()
+        for g in gs:
+
+            def vlo(y, dy, p=p, par=par):
+                r = gk.vlo_step(par, p.energy, y, dy, 1e-12, 1e-12)
+                assert r[0] == gk.OK
+                return np.array([r[1], r[2]])
+
+            h = 1e-5
+            jac = np.column_stack([
+                (vlo(g.y + h, g.dy) - vlo(g.y - h, g.dy)) / (2 * h),
+                (vlo(g.y, g.dy + h) - vlo(g.y, g.dy - h)) / (2 * h),
+            ])  # fmt: skip
+            plain = np.array(eigenvalues_of(jac))
+            assert np.abs(plain - np.array(g.eigenvalues)).max() < 1e-6
+            again = np.array(eigenvalues_of(floquet_jacobian(p, g.y, g.dy, h=2e-4)))
+            assert np.abs(again - np.array(g.eigenvalues)).max() < 1e-6
+
+
+def test_multipliers_are_the_same_on_the_apex_section(gaits, other_gaits):
+    for p, gs in ((ASSIGNMENT, gaits), (OTHER, other_gaits)):
+        for g in gs:
+            apex = np.array(section_multipliers(p, g, "apex"))
+            assert np.abs(apex - np.array(g.eigenvalues)).max() < 1e-6
+    # ... while the fixed point's coordinates on the apex section differ from VLO
+    g = gaits[0]
+    r = return_map(ASSIGNMENT, g.y, g.dy, section="apex")
+    assert abs(r.x_rel) > 1e-3 and abs(r.dy) < 1e-9
+    again = return_map(ASSIGNMENT, r.y, 0.0, section="apex", x_rel=r.x_rel)
+    assert abs(again.y - r.y) < 1e-10 and abs(again.x_rel - r.x_rel) < 1e-10
+
+
+def _palindrome_error(p, g):
+    n = 400
+    traj = simulate(p, duration=g.step_duration, sample_dt=g.step_duration / n, start=g.start)
+    assert len(traj.t) == n + 1
+    return (
+        float(np.abs(traj.y - traj.y[::-1]).max()),
+        float(np.abs(traj.dy + traj.dy[::-1]).max()),
+        float(np.abs(traj.dx - traj.dx[::-1]).max()),
+    )
+
+
+def test_symmetric_gait_is_time_reversal_symmetric(gaits):
+    """A symmetric gait's step is a palindrome: y(T - t) = y(t), dy(T - t) = -dy(t)."""
+    for g in gaits[1:]:
+        ey, edy, edx = _palindrome_error(ASSIGNMENT, g)
+        assert ey < 1e-9 and edy < 1e-9 and edx < 1e-9
+    ey, edy, _ = _palindrome_error(ASSIGNMENT, gaits[0])  # the asymmetric gait is not
+    assert max(ey, edy) > 1e-3
+
+
+def test_gait_fields_and_trajectory(gaits):
+    for g in gaits:
+        traj = g.trajectory
+        assert traj.sample_dt == 1e-3 and traj.status == "completed"
+        assert len(traj.t) == int(np.floor(g.step_duration / 1e-3 * (1 + 1e-12))) + 1
+        assert abs(traj.y[0] - g.y) < 1e-12 and abs(traj.dy[0] - g.dy) < 1e-12
+        assert abs(g.mean_speed - g.step_length / g.step_duration) < 1e-12
+        assert abs(g.mean_speed - traj.metrics.mean_speed) < 1e-6
+        assert 0.0 < g.double_support_fraction < 1.0
+        assert 0.5 < g.peak_vertical_force < 3.0
+        assert len(traj.events) == 2  # one touchdown, one take-off
+        d = g.to_dict()
+        json.dumps(d, allow_nan=False)
+        assert d["eigenvalues"][0].keys() == {"re", "im"}
+        assert "trajectory" not in d
+        with_traj = g.to_dict(include_trajectory=True)
+        assert len(with_traj["trajectory"]["t"]) == len(traj.t)
+
+
+def test_assignment_run_converges_to_the_stable_gait(gaits):
+    traj = simulate(ASSIGNMENT, duration=100.0)
+    last = traj.vlo
+    # the VLO states settle on the stable asymmetric gait ...
+    assert abs(last.y[-1] - gaits[0].y) < 1e-8 and abs(last.dy[-1] - gaits[0].dy) < 1e-8
+    conv = gait_of(traj, gaits)
+    assert isinstance(conv, GaitConvergence)
+    assert conv.gait is gaits[0] and conv.gait_index == 0 and conv.converged
+    assert len(conv.distances) == len(last.y)
+    n = conv.converged_after_steps
+    assert 10 < n < len(last.y)
+    assert (conv.distances[n - 1 :] < conv.tolerance).all()
+    assert conv.distances[n - 2] >= conv.tolerance
+    json.dumps(conv.to_dict(), allow_nan=False)
+    # default gaits argument runs the search itself
+    assert gait_of(traj).gait_index == 0
+
+
+def test_gait_of_a_short_or_failed_run():
+    short = simulate(ASSIGNMENT, duration=1.0)
+    conv = gait_of(short)
+    assert conv.gait is not None and not conv.converged and conv.converged_after_steps is None
+    none = gait_of(simulate(ASSIGNMENT, duration=1.0), gaits=[])
+    assert none.gait is None and none.gait_index is None and len(none.distances) == 0
+
+
+def test_a_start_on_an_unstable_gait_leaves_it(gaits):
+    g = gaits[-1]
+    start = StartState(x=0.0, y=g.y + 1e-6, dy=g.dy)
+    traj = simulate(ASSIGNMENT, duration=30.0, start=start)
+    conv = gait_of(traj, [g])
+    assert conv.distances[0] < 1e-4  # starts on it ...
+    assert traj.status != "completed" or conv.distances[-1] > 1e-3  # ... and leaves it
+
+
+def test_no_gait_where_the_walker_cannot_walk():
+    assert find_gaits(WalkerParams(touchdown_angle=60.0, stiffness=30000.0, energy=816.0)) == []
+
+
+def test_basin_of_the_stable_gait(gaits, tmp_path):
+    basin = basin_of_attraction(ASSIGNMENT, gaits[0], n=21, max_steps=120)
+    assert isinstance(basin, Basin)
+    assert basin.steps.shape == (21, 21)
+    assert basin.steps[10, 10] == 0  # the centre is the fixed point
+    assert 0.05 < basin.fraction <= 1.0
+    assert basin.converged.sum() > 1
+    unstable = basin_of_attraction(ASSIGNMENT, gaits[2], n=11, max_steps=60)
+    assert unstable.fraction < 0.1
+    png = tmp_path / "basin.png"
+    basin.save_png(png)
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    with pytest.raises(ValueError, match="n = "):
+        basin_of_attraction(ASSIGNMENT, gaits[0], n=1)
+
+
+def test_cli_gaits_prints_the_table(capsys, tmp_path):
+    out = tmp_path / "gaits.json"
+    code = main(["gaits", "--convergence", "100", "--json", str(out)])
+    assert code == 0
+    text = capsys.readouterr().out
+    assert "3 periodic walking gait(s)" in text
+    assert "converges to gait 0 after" in text
+    data = json.loads(out.read_text())
+    assert len(data) == 3 and data[0]["stable"] is True
+
+
+def test_cli_gaits_bad_argument(capsys):
+    assert main(["gaits", "--touchdown-angle", "95"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "touchdown_angle" in err and len(err.splitlines()) == 1
