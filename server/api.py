@@ -9,6 +9,7 @@ created lazily, so the routes work in an app whose lifespan was not run).
 from __future__ import annotations
 
 import asyncio
+import os
 from collections.abc import AsyncIterator, Callable
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import asynccontextmanager
@@ -25,7 +26,7 @@ from . import docs, errors
 from . import limits as L
 from .cache import LRUCache
 from .encoding import ORJSONResponse, dumps
-from .jobs import MapJobs, TooManyJobs
+from .jobs import SHARED_DIR_ENV, MapJobs, TooManyJobs
 from .schemas import (
     DefaultsResponse,
     ErrorResponse,
@@ -56,7 +57,7 @@ class Runtime:
             L.CACHE_MAX_ENTRIES, L.CACHE_MAX_SAMPLES, lambda tr: len(tr.t)
         )
         self.gaits: LRUCache[dict] = LRUCache(64, 64, lambda _: 1)
-        self.maps = MapJobs()
+        self.maps = MapJobs(shared_dir=os.environ.get(SHARED_DIR_ENV) or None)
 
     async def run(self, fn: Callable[..., T], *args: Any) -> T:
         return await asyncio.get_running_loop().run_in_executor(self.threads, fn, *args)

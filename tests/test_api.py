@@ -450,3 +450,41 @@ def test_limits_are_the_issues():
     assert limits.MAX_SAMPLES == 200_000
     assert limits.MAX_MAP_AXIS == 200
     assert limits.MAX_MAP_JOBS >= 1
+
+
+def test_map_jobs_shared_between_workers(tmp_path):
+    """Two managers on one directory, as two `walker serve` workers: either one reports the
+    other's progress and result, cancels its job, and reuses its finished map."""
+    gate = threading.Event()
+    a = MapJobs(workers=1, max_active=1, runner=_gated_runner(gate), shared_dir=tmp_path)
+    b = MapJobs(workers=1, max_active=1, runner=_gated_runner(gate), shared_dir=tmp_path)
+    try:
+        job, _ = a.submit(_map_request())
+        _wait(job, ("running",))
+        seen = b.get(job.id)
+        assert seen is not None and seen.status == "running" and seen.total == 6
+        with pytest.raises(Exception, match="at most 1"):  # the limit counts a's job
+            b.submit(_map_request(energy=820.0))
+        reused, new = b.submit(_map_request())
+        assert not new and reused.id == job.id  # running in a: not started again in b
+        gate.set()
+        _wait(job)
+        for _ in range(100):  # the final state is published after the result is stored
+            seen = b.get(job.id)
+            if seen.status == "finished":
+                break
+            time.sleep(0.01)
+        assert seen.status == "finished" and seen.result == job.result
+        again, new = b.submit(_map_request())
+        assert not new and again.result == job.result
+        gate.clear()
+        other, _ = a.submit(_map_request(energy=830.0))
+        _wait(other, ("running",))
+        assert b.cancel(other.id).status == "cancelled"
+        _wait(other)
+        assert other.status == "cancelled"
+        assert b.get("unknown") is None
+    finally:
+        gate.set()
+        a.shutdown()
+        b.shutdown()

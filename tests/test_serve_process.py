@@ -90,3 +90,47 @@ def test_serve_bad_arguments(args, words):
     assert "Traceback" not in r.stderr
     for w in words:
         assert w in r.stderr
+
+
+def test_serve_with_two_workers_shares_map_jobs():
+    """--workers 2: a map started through one worker can be polled through either."""
+    port = _free_port()
+    proc = subprocess.Popen(
+        [*WALKER, "serve", "--port", str(port), "--workers", "2", "--log-level", "warning"],
+        cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    base = f"http://127.0.0.1:{port}"
+    try:
+        deadline = time.monotonic() + 120
+        while True:
+            assert proc.poll() is None
+            try:
+                if httpx.get(f"{base}/api/health", timeout=2).status_code == 200:
+                    break
+            except httpx.TransportError:
+                pass
+            assert time.monotonic() < deadline, "walker serve --workers 2 did not come up"
+            time.sleep(0.3)
+        body = {"energy": 810.0, "touchdown_angles": {"start": 66, "stop": 70, "num": 2},
+                "stiffnesses": {"start": 9000, "stop": 11000, "num": 3}}  # fmt: skip
+        # fresh connections, so requests spread over both workers
+        r = httpx.post(f"{base}/api/stability-maps", json=body, timeout=60)
+        assert r.status_code in (200, 202), r.text
+        jid = r.json()["id"]
+        statuses = []
+        while time.monotonic() < deadline + 120:
+            g = httpx.get(f"{base}/api/stability-maps/{jid}", timeout=30)
+            assert g.status_code == 200, g.text  # never 404 from the other worker
+            statuses.append(g.json()["status"])
+            if statuses[-1] not in ("queued", "running") and len(statuses) >= 6:
+                break
+            time.sleep(0.2)
+        assert statuses[-1] == "finished"
+        assert g.json()["done"] == 6 and g.json()["result"]
+    finally:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(10)

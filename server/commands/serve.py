@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import os
+import shutil
+import tempfile
 
 from ..cli import CommandError
 
@@ -37,8 +40,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--workers",
         type=_workers,
         default=1,
-        help="server processes (1). Each has its own simulation cache and stability-map jobs, "
-        "so keep 1 if clients poll map jobs",
+        help="server processes (1). Each has its own simulation cache and map process pool; "
+        "map jobs are shared through a temporary directory",
     )
     p.add_argument("--log-level", choices=LOG_LEVELS, default="info", help="uvicorn log level")
     p.set_defaults(run=run)
@@ -47,6 +50,13 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     import uvicorn
 
+    from ..jobs import SHARED_DIR_ENV
+
+    shared = None
+    if args.workers > 1 and not os.environ.get(SHARED_DIR_ENV):
+        # the workers mirror their stability-map jobs here, so any of them can answer a poll
+        shared = tempfile.mkdtemp(prefix="walker-map-jobs-")
+        os.environ[SHARED_DIR_ENV] = shared
     try:
         uvicorn.run(
             "server.app:create_app",
@@ -59,4 +69,8 @@ def run(args: argparse.Namespace) -> int:
         )
     except OSError as exc:  # e.g. the port is taken
         raise CommandError(f"cannot listen on {args.host}:{args.port}: {exc.strerror}") from exc
+    finally:
+        if shared is not None:
+            shutil.rmtree(shared, ignore_errors=True)
+            os.environ.pop(SHARED_DIR_ENV, None)
     return 0
