@@ -32,6 +32,7 @@ COIL_TURNS = 9
 COIL_POINTS_PER_TURN = 10
 COIL_RADIUS = 0.035  # m
 MASS_RADIUS = 0.08  # m
+NO_SHADOW = {"cast_shadow": False, "receive_shadow": False}  # shadows cost a lot in software GL
 
 
 def _rgb(hex_colour: str) -> tuple[int, int, int]:
@@ -113,8 +114,11 @@ class WalkerDrawing:
             plane_opacity=0.6,
             cell_color=(210, 210, 210),
             section_color=(150, 150, 150),
+            shadow_opacity=0.0,
         )
-        self.mass = scene.add_icosphere("/world/mass", radius=MASS_RADIUS, color=MASS_RGB)
+        self.mass = scene.add_icosphere(
+            "/world/mass", radius=MASS_RADIUS, color=MASS_RGB, **NO_SHADOW
+        )
         self.legs = {}
         self.feet = {}
         for leg in (1, 2):
@@ -128,16 +132,17 @@ class WalkerDrawing:
                 f"/world/foot{leg}",
                 color=LEG_RGB[leg],
                 dimensions=(0.08, 0.08, 0.02),
+                **NO_SHADOW,
                 visible=False,
             )
         self.trail = scene.add_line_segments(
             "/world/trail", points=np.zeros((1, 2, 3), np.float32), colors=MASS_RGB, thickness=0.01
         )
         self.touchdown_marker = scene.add_icosphere(
-            "/world/touchdown", radius=0.05, color=TOUCHDOWN_RGB, visible=False
+            "/world/touchdown", radius=0.05, color=TOUCHDOWN_RGB, visible=False, **NO_SHADOW
         )
         self.takeoff_marker = scene.add_icosphere(
-            "/world/takeoff", radius=0.05, color=TAKEOFF_RGB, visible=False
+            "/world/takeoff", radius=0.05, color=TAKEOFF_RGB, visible=False, **NO_SHADOW
         )
         self.outcome = None
         if traj.status != "completed":
@@ -346,8 +351,9 @@ class SceneHost:
         self.server.gui.configure_theme(show_logo=False, show_share_button=False, dark_mode=False)
         self.server.scene.set_up_direction("+z")
         self.server.gui.main_panel.minimize()
-        self.server.initial_camera.position = (0.9, -2.7, 1.25)
-        self.server.initial_camera.look_at = (0.35, 0.0, 0.6)
+        self.server.scene.configure_default_lights(cast_shadow=False)  # software GL: keep it light
+        self.server.initial_camera.position = (0.75, -2.2, 1.05)
+        self.server.initial_camera.look_at = (0.3, 0.0, 0.55)
         self.server.on_client_connect(self._on_connect)
         self.server.on_client_disconnect(self._on_disconnect)
         self._stop.clear()

@@ -117,7 +117,7 @@ class Tab:
             f"(() => {{ const r = document.getElementById('{name}-range'); r.value = {shown};"
             " r.dispatchEvent(new Event('input')); })()"
         )
-        self.page.wait_for_function(f"walkerDashboard.seq > {before}", timeout=10_000)
+        self.page.wait_for_function(f"walkerDashboard.seq > {before}", timeout=20_000)
         self.wait_rendered(int(self.js("walkerDashboard.seq")))
 
     def value(self, name: str) -> float:
@@ -244,7 +244,7 @@ def test_a_failed_request_shows_the_message(tab):
         "(() => { const r = document.getElementById('energy-range'); r.value = 820;"
         " r.dispatchEvent(new Event('input')); })()"
     )
-    tab.page.wait_for_selector("#message:not([hidden])", timeout=10_000)
+    tab.page.wait_for_selector("#message:not([hidden])", timeout=20_000)
     assert "unreachable" in tab.page.inner_text("#message")
     tab.page.unroute("**/api/figures?*")
     seq = tab.rendered()
@@ -265,7 +265,7 @@ def test_a_fall_is_a_result_in_the_readout_panels_and_scene(tab, base_url):
 
 def test_playback_pause_seek_by_clicking_a_panel_and_cursor_follows(tab):
     tab.page.click("#play")  # pause
-    tab.page.wait_for_function("!walkerDashboard.playing", timeout=5_000)
+    tab.page.wait_for_function("!walkerDashboard.playing", timeout=15_000)
     box = tab.js(
         "(() => { const el = document.getElementById('fig4'); const xa = el._fullLayout.xaxis;"
         " const ya = el._fullLayout.yaxis; const r = el.getBoundingClientRect();"
@@ -274,17 +274,17 @@ def test_playback_pause_seek_by_clicking_a_panel_and_cursor_follows(tab):
         "         r.top + ya._offset + ya.l2p(el.data[0].y[i]), el.data[0].x[i]]; })()"
     )
     tab.page.mouse.click(box[0], box[1])
-    tab.page.wait_for_function(f"Math.abs(walkerDashboard.t - {box[2]}) < 0.05", timeout=5_000)
+    tab.page.wait_for_function(f"Math.abs(walkerDashboard.t - {box[2]}) < 0.05", timeout=15_000)
     tab.page.wait_for_function(
-        "Math.abs(document.getElementById('fig5').layout.shapes[0].x0 - walkerDashboard.t) < 0.02",
-        timeout=5_000,
+        "Math.abs(document.querySelector('#fig5 .cursor').dataset.x - walkerDashboard.t) < 0.02",
+        timeout=15_000,
     )
     t_paused = tab.js("walkerDashboard.t")
     time.sleep(0.5)
     assert tab.js("walkerDashboard.t") == t_paused  # paused stays paused
     tab.page.select_option("#speed", "4")
     tab.page.click("#play")
-    tab.page.wait_for_function(f"walkerDashboard.t > {t_paused} + 1.0", timeout=10_000)
+    tab.page.wait_for_function(f"walkerDashboard.t > {t_paused} + 1.0", timeout=20_000)
 
 
 def test_downloads_trajectory_csv_json_and_3d_animation_html(tab):
@@ -304,7 +304,7 @@ def test_two_tabs_stay_independent(browser, base_url):
     try:
         a.slide("stiffness", 20)
         a.page.click("#play")  # pause a only
-        a.page.wait_for_function("!walkerDashboard.playing", timeout=5_000)
+        a.page.wait_for_function("!walkerDashboard.playing", timeout=15_000)
         detail = _status(base_url)["session_detail"]
         da, db = detail[a.js("walkerDashboard.sid")], detail[b.js("walkerDashboard.sid")]
         assert da["params"]["stiffness"] == 20000.0 and db["params"]["stiffness"] == 10000.0
@@ -325,7 +325,7 @@ def test_clicking_a_stability_map_cell_sets_the_sliders(tab):
     tab.page.route("**/api/stability-maps", lambda route: route.fulfill(json=job))
     tab.page.click("#map-compute")
     tab.page.wait_for_function(
-        "document.getElementById('stability-map').data?.length >= 3", timeout=10_000
+        "document.getElementById('stability-map').data?.length >= 3", timeout=20_000
     )
     assert "3 of 6 cells stable" in tab.page.inner_text("#map-status")
     xy = tab.js(

@@ -42,9 +42,11 @@ async function runFigures() {
   if (inflight) inflight.abort();
   const controller = (inflight = new AbortController());
   const params = controls.params();
+  const t0 = performance.now();
   try {
     const res = await requestJSON(`/api/figures?session=${state.sid}&seq=${seq}`, {
       method: "POST", body: simulateBody(params), signal: controller.signal });
+    const t1 = performance.now();
     if (seq < state.applied) return; // a newer answer is already shown
     state.applied = seq;
     state.result = res;
@@ -53,6 +55,7 @@ async function runFigures() {
     showReadout(res);
     $("scrubber").max = res.t_end;
     await panels.render(res.figures, res.cursor);
+    state.timing = { request_ms: t1 - t0, render_ms: performance.now() - t1 };
     state.rendered = seq;
     document.body.dataset.rendered = String(seq);
     clearTimeout(gaitsTimer);

@@ -8,8 +8,6 @@ const CONFIG = {
   modeBarButtonsToRemove: ["lasso2d", "select2d"],
 };
 
-const CURSOR_STYLE = { color: "rgba(31,119,180,0.85)", width: 1.5, dash: "dot" };
-
 export class Panels {
   /** onSeek(t) is called with a time (s) when a panel is clicked. */
   constructor(onSeek) {
@@ -18,6 +16,7 @@ export class Panels {
     this.cursor = null; // {t, x, y, dy} arrays of the run
     this.lastIndex = -1;
     this.bound = new Set();
+    this.marks = {};
   }
 
   /** Draw every figure (Plotly.react keeps zoom thanks to uirevision). */
@@ -34,13 +33,15 @@ export class Panels {
   async renderOne(key, fig) {
     const el = document.getElementById(key);
     this.figures[key] = fig;
-    const layout = { ...fig.layout, shapes: this._cursorShapes(fig, this._index()) };
     const config = { ...CONFIG, toImageButtonOptions: { format: "png", filename: `walker-${key}`, scale: 2 } };
-    await Plotly.react(el, fig.data, layout, config);
+    await Plotly.react(el, fig.data, fig.layout, config);
     if (!this.bound.has(key)) {
       el.on("plotly_click", (ev) => this._click(key, ev));
+      el.on("plotly_relayout", () => this._place(key, this._index()));
+      el.on("plotly_afterplot", () => this._place(key, this._index()));
       this.bound.add(key);
     }
+    this._place(key, this._index());
   }
 
   _index(t) {
@@ -51,26 +52,53 @@ export class Panels {
     return Math.min(c.t.length - 1, Math.max(0, Math.round(t / dt)));
   }
 
-  _cursorShapes(fig, i) {
-    const c = this.cursor;
-    const spec = (fig.layout.meta && fig.layout.meta.cursor) || [];
-    if (!c) return [];
-    const t = this.time || 0;
-    const shapes = [];
-    for (const s of spec) {
-      if (s.kind === "phase") {
-        shapes.push({
-          type: "circle", xref: "x", yref: "y", xsizemode: "pixel", ysizemode: "pixel",
-          xanchor: c.y[i], yanchor: c.dy[i], x0: -6, x1: 6, y0: -6, y1: 6,
-          line: { color: "#1f77b4", width: 2 }, fillcolor: "rgba(31,119,180,0.35)",
-        });
-        continue;
+  /** The cursor marks of a panel: DOM overlays (moving them costs no Plotly redraw). */
+  _marks(key, n) {
+    const el = document.getElementById(key);
+    let marks = this.marks[key];
+    if (!marks || marks.length !== n || !marks[0].isConnected) {
+      for (const m of marks || []) m.remove();
+      marks = [];
+      for (let k = 0; k < n; k++) {
+        const m = document.createElement("div");
+        m.className = "cursor";
+        el.appendChild(m);
+        marks.push(m);
       }
-      const x = s.kind === "position" ? c.x[i] : t;
-      const yref = `y${s.axis.slice(1)} domain`;
-      shapes.push({ type: "line", xref: s.axis, yref, x0: x, x1: x, y0: 0, y1: 1, line: CURSOR_STYLE });
+      this.marks[key] = marks;
     }
-    return shapes;
+    return marks;
+  }
+
+  _place(key, i) {
+    const c = this.cursor;
+    const el = document.getElementById(key);
+    const fig = this.figures[key];
+    const fl = el && el._fullLayout;
+    if (!c || !fig || !fl) return;
+    const spec = (fig.layout.meta && fig.layout.meta.cursor) || [];
+    const t = this.time || 0;
+    const marks = this._marks(key, spec.length);
+    spec.forEach((s, k) => {
+      const m = marks[k];
+      if (s.kind === "phase") {
+        const xa = fl.xaxis, ya = fl.yaxis;
+        m.className = "cursor phase";
+        m.style.left = `${xa._offset + xa.l2p(c.y[i])}px`;
+        m.style.top = `${ya._offset + ya.l2p(c.dy[i])}px`;
+      } else {
+        const xa = fl[`xaxis${s.axis.slice(1)}`], ya = fl[`yaxis${s.axis.slice(1)}`];
+        const x = s.kind === "position" ? c.x[i] : t;
+        const px = xa.l2p(x);
+        m.className = "cursor line";
+        m.hidden = !(px >= 0 && px <= xa._length);
+        m.style.left = `${xa._offset + px}px`;
+        m.style.top = `${ya._offset}px`;
+        m.style.height = `${ya._length}px`;
+        m.dataset.x = String(x);
+      }
+      m.dataset.t = String(t);
+    });
   }
 
   /** Move every panel's cursor to animation time t (s). */
@@ -79,10 +107,7 @@ export class Panels {
     const i = this._index(t);
     if (i === this.lastIndex) return;
     this.lastIndex = i;
-    for (const [key, fig] of Object.entries(this.figures)) {
-      const el = document.getElementById(key);
-      if (el && el.data) Plotly.relayout(el, { shapes: this._cursorShapes(fig, i) });
-    }
+    for (const key of Object.keys(this.figures)) this._place(key, i);
   }
 
   _click(key, ev) {
