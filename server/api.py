@@ -84,6 +84,7 @@ def warm_up() -> None:
 async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     rt = runtime(app)
     await rt.run(warm_up)
+    rt.maps.warm()
     try:
         yield
     finally:

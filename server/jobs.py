@@ -43,6 +43,13 @@ def _lower_priority() -> None:  # process-pool initializer: the API answers firs
         os.nice(10)
 
 
+def _warm_worker() -> None:
+    """Import walker_core and load its gait kernels in a pool process."""
+    import walker_core
+
+    walker_core.find_gaits(walker_core.WalkerParams())
+
+
 def job_id(request: StabilityMapRequest) -> str:
     """Stable id of a request (same fields, same values -> same id)."""
     text = request.model_dump_json(exclude_none=True)
@@ -235,6 +242,13 @@ class MapJobs:
                 marker.touch()
             job.status = "cancelled"
         return job
+
+    def warm(self) -> None:
+        """Start the pool processes now (in the background), so the first map starts at once."""
+        with self._lock:
+            pool = self._pool()
+        for _ in range(self.workers):
+            pool.submit(_warm_worker)
 
     def shutdown(self) -> None:
         """Cancel every running job and stop the pool."""
