@@ -9,6 +9,7 @@ created lazily, so the routes work in an app whose lifespan was not run).
 from __future__ import annotations
 
 import asyncio
+import math
 import os
 from collections.abc import AsyncIterator, Callable
 from concurrent.futures import ThreadPoolExecutor
@@ -210,19 +211,27 @@ async def simulate_route(
 
 # ----- gaits -----
 def run_gaits(req: GaitsRequest) -> dict[str, Any]:
-    """find_gaits (and gait_of for the default-start run) -> the GaitsResponse body."""
+    """find_gaits (and gait_of for the default-start run) -> the GaitsResponse body. A default
+    start that does not fit these parameters leaves `convergence` null, with the reason."""
     params = WalkerParams(**req.params_dict())
     gaits = walker_core.find_gaits(params)
     out: dict[str, Any] = {
         "params": asdict(params),
         "gaits": [g.to_dict(include_trajectory=req.include_trajectory) for g in gaits],
         "convergence": None,
+        "convergence_error": None,
     }
     if req.convergence:
-        traj = simulate(params, req.convergence_duration, sample_dt=0.01)
+        period = 2.0 * math.pi * math.sqrt(params.mass / params.stiffness)
+        duration = min(req.convergence_duration, L.MAX_SPRING_PERIODS * period)
+        try:
+            traj = simulate(params, duration, sample_dt=min(0.01, duration))
+        except ValueError as exc:
+            out["convergence_error"] = f"the default start: {exc}"
+            return out
         conv = walker_core.gait_of(traj, gaits).to_dict()
         conv.pop("gait", None)  # the gait itself is gaits[gait_index]
-        out["convergence"] = {**conv, "duration": req.convergence_duration, "status": traj.status}
+        out["convergence"] = {**conv, "duration": duration, "status": traj.status}
     return out
 
 

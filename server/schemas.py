@@ -465,14 +465,23 @@ class ConvergenceOut(BaseModel):
         description="Distance of each VLO state of the run from that gait (m, m/s)."
     )
     tolerance: float
-    duration: float = Field(description="Length of the checked run, s.")
+    duration: float = Field(
+        description="Length of the checked run, s (convergence_duration, or less if that would "
+        "exceed the spring-period limit)."
+    )
     status: str = Field(description="How that run ended.")
 
 
 class GaitsResponse(BaseModel):
     params: ParamsOut
     gaits: list[GaitOut]
-    convergence: ConvergenceOut | None = None
+    convergence: ConvergenceOut | None = Field(
+        None, description="Where the run from the assignment's start goes (if requested)."
+    )
+    convergence_error: str | None = Field(
+        None, description="Why `convergence` is null although requested (e.g. the default start "
+        "does not fit these parameters).",
+    )  # fmt: skip
 
 
 class MapJob(BaseModel):

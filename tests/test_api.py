@@ -293,6 +293,18 @@ async def test_gaits_with_trajectory_and_without_convergence(client):
     assert all(g["trajectory"] for g in body["gaits"])
 
 
+@pytest.mark.skipif(not HAS_GAITS, reason="walker_core.find_gaits not available yet")
+async def test_gaits_when_the_default_start_does_not_fit(client):
+    r = await client.post("/api/gaits", json={**BASE, "stiffness": 1e7})
+    assert r.status_code == 200, r.text
+    body = r.json()
+    assert body["convergence"] is None
+    assert "energy" in body["convergence_error"] and "too low" in body["convergence_error"]
+    assert body["gaits"] == [
+        g.to_dict() for g in walker_core.find_gaits(WalkerParams(stiffness=1e7))
+    ]
+
+
 async def test_gaits_errors(client):
     r = await client.post("/api/gaits", json={**BASE, "convergence_duration": 1e6})
     assert r.status_code == 422 and "convergence_duration" in r.json()["detail"]
