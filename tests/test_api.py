@@ -472,9 +472,13 @@ def test_map_jobs_shared_between_workers(tmp_path):
     b = MapJobs(workers=1, max_active=1, runner=_gated_runner(gate), shared_dir=tmp_path)
     try:
         job, _ = a.submit(_map_request())
-        _wait(job, ("running",))
         seen = b.get(job.id)
-        assert seen is not None and seen.status == "running" and seen.total == 6
+        assert seen is not None and seen.status in ("queued", "running") and seen.total == 6
+        for _ in range(500):  # a publishes "running" just after it starts
+            if b.get(job.id).status == "running":
+                break
+            time.sleep(0.01)
+        assert b.get(job.id).status == "running"
         with pytest.raises(Exception, match="at most 1"):  # the limit counts a's job
             b.submit(_map_request(energy=820.0))
         reused, new = b.submit(_map_request())
