@@ -4,6 +4,7 @@ stops cleanly on SIGINT; bad arguments exit with status 2 and a one-line message
 from __future__ import annotations
 
 import os
+import shutil
 import signal
 import socket
 import subprocess
@@ -67,6 +68,38 @@ def test_serve_answers_api_and_docs(server):
         assert docs.status_code == 200 and "/docs/assets/swagger-ui-bundle.js" in docs.text
         assert c.get("/docs/assets/swagger-ui-bundle.js").status_code == 200
         assert c.get("/openapi.json").json()["info"]["title"]
+
+
+@pytest.mark.skipif(shutil.which("/usr/bin/chromium") is None, reason="Debian chromium missing")
+def test_docs_render_offline_in_a_browser(server):
+    """Swagger UI renders every operation with every request to another host blocked."""
+    sync_api = pytest.importorskip("playwright.sync_api")
+    base, _ = server
+    outside: list[str] = []
+    with sync_api.sync_playwright() as pw:
+        browser = pw.chromium.launch(
+            executable_path="/usr/bin/chromium", args=["--no-sandbox", "--disable-gpu"]
+        )
+        try:
+            page = browser.new_page()
+
+            def route(r):
+                if r.request.url.startswith(base):
+                    r.continue_()
+                else:
+                    outside.append(r.request.url)
+                    r.abort()
+
+            page.route("**/*", route)
+            page.goto(f"{base}/docs")
+            page.wait_for_selector(".opblock-summary-path", timeout=30_000)
+            paths = page.locator(".opblock-summary-path").all_inner_texts()
+        finally:
+            browser.close()
+    for path in ("/api/health", "/api/defaults", "/api/simulate", "/api/gaits",
+                 "/api/stability-maps", "/api/stability-maps/{job_id}"):  # fmt: skip
+        assert any(path == p.strip().replace("\u200b", "") for p in paths), (path, paths)
+    assert outside == []
 
 
 def test_serve_stops_on_sigint(server):
