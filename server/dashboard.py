@@ -186,7 +186,7 @@ def _map_from_result(result: dict) -> SimpleNamespace:
         spectral_radius=rho,
         x_name=result.get("x_name"),
         y_name=result.get("y_name"),
-        energy=result.get("energy"),
+        energy=result.get("fixed_value") if result.get("fixed_name") == "energy" else None,
     )
 
 

@@ -416,6 +416,8 @@ def stability_map_figure(stability_map, marker: Sequence[float] | None = None) -
         rho = rho.T  # stored [x, y]: plotly wants z[row = y][column = x]
     stable = np.where(np.isfinite(rho) & (rho < 1.0), 1.0, np.nan)
     energy = getattr(m, "energy", None)
+    if energy is None and getattr(m, "fixed_name", None) == "energy":
+        energy = getattr(m, "fixed_value", None)
     title = "Stability map: smallest spectral radius of the periodic walking gaits"
     if energy is not None and np.isscalar(energy):
         title += f" at E = {float(energy):g} J"

@@ -386,8 +386,9 @@ class SceneHost:
         if session is not None and session.client is not None:
             client = session.client
             session.detach(client)
-            with contextlib.suppress(Exception):
-                client.scene.reset()
+            if self.server is not None and client.client_id in self.server.get_clients():
+                with contextlib.suppress(Exception):
+                    client.scene.reset()
 
     def get(self, sid: str) -> Session | None:
         return self.sessions.get(sid)

@@ -320,7 +320,8 @@ def test_two_tabs_stay_independent(browser, base_url):
 def test_clicking_a_stability_map_cell_sets_the_sliders(tab):
     """The map job is answered by a stand-in (a finished 3 x 2 result), so this checks the panel."""
     result = {"x_values": [66.0, 68.0, 70.0], "y_values": [8000.0, 14000.0],
-              "spectral_radius": [[0.5, 1.2, None], [0.9, 0.99, 3.0]], "energy": 810.0}  # fmt: skip
+              "spectral_radius": [[0.5, 1.2, None], [0.9, 0.99, 3.0]], "fixed_name": "energy",
+              "fixed_value": 810.0}  # fmt: skip
     job = {"id": "stand-in", "status": "finished", "done": 6, "total": 6, "result": result}
     tab.page.route("**/api/stability-maps", lambda route: route.fulfill(json=job))
     tab.page.click("#map-compute")
