@@ -30,6 +30,7 @@ OK, FELL, REVERSED, RUNNING, NO_SECTION, EVENT_LIMIT, INTEGRATION_FAILED, INVALI
 
 STEP_TIME_LIMIT = 10.0  # s, a step that has not reached the section by then is "no_section"
 MAX_GAITS = 16
+SETTLE_SEEDS = 6  # forward iteration starts from this many seeds of smallest residual
 # columns of the search output
 COL_Y, COL_DY, COL_DX, COL_DURATION, COL_LENGTH, COL_DOUBLE, COL_RESIDUAL = range(7)
 N_COLS = 7
@@ -309,8 +310,8 @@ def search_gaits(par, energy, n_coarse, n_fine, n_sym, settle_steps, rtol, atol,
     3. a fine n_fine x n_fine grid of seeds over the box; Newton from every seed whose residual
        |P(s) - s| is a local minimum among its 8 neighbours, and from the centre of every grid
        cell (>= 3 walking corners) in which both components of P(s) - s change sign;
-    4. forward iteration (`settle_steps` steps) from the two fine seeds of smallest residual,
-       then Newton from where it settles.
+    4. forward iteration (`settle_steps` steps) from the SETTLE_SEEDS fine seeds of smallest
+       residual, then Newton from where it settles.
     Seeds and scans are integrated at `seed_rtol`; Newton at (rtol, atol) until
     |P(s) - s| < res_tol. Fixed points closer than 1e-7 are merged. Writes rows into `found`
     (MAX_GAITS, N_COLS), and stats[0] = step-map calls outside Newton, stats[1] = seed steps
@@ -452,19 +453,11 @@ def search_gaits(par, energy, n_coarse, n_fine, n_sym, settle_steps, rtol, atol,
                 f1[i, j] = y1 - y
                 f2[i, j] = dy1 - dy
                 res[i, j] = math.sqrt(f1[i, j] ** 2 + f2[i, j] ** 2)
-    best0 = -1
-    best1 = -1
     for i in range(n_fine):
         for j in range(n_fine):
             r = res[i, j]
             if not math.isfinite(r):
                 continue
-            flat = i * n_fine + j
-            if best0 < 0 or r < res.flat[best0]:
-                best1 = best0
-                best0 = flat
-            elif best1 < 0 or r < res.flat[best1]:
-                best1 = flat
             is_min = True
             for di in range(-1, 2):
                 for dj in range(-1, 2):
@@ -504,11 +497,12 @@ def search_gaits(par, energy, n_coarse, n_fine, n_sym, settle_steps, rtol, atol,
                     par, energy, yc, dc, rtol, atol, seed_rtol, res_tol, 20, row
                 ):
                     n_found = _add_unique(found, n_found, row, 1e-7)
-    # --- 4. forward iteration from the best seeds ---
-    for q in range(2):
-        flat = best0 if q == 0 else best1
-        if flat < 0:
-            continue
+    # --- 4. forward iteration from the seeds of smallest residual ---
+    order = np.argsort(res.ravel())
+    for q in range(min(SETTLE_SEEDS, order.shape[0])):
+        flat = order[q]
+        if not math.isfinite(res.flat[flat]):
+            break
         y = gy.flat[flat]
         dy = gd.flat[flat]
         alive = True
