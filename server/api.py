@@ -29,6 +29,7 @@ from .cache import LRUCache
 from .encoding import ORJSONResponse, dumps
 from .jobs import SHARED_DIR_ENV, MapJobs, TooManyJobs
 from .schemas import (
+    ALLOWED,
     DefaultsResponse,
     ErrorResponse,
     GaitsRequest,
@@ -41,10 +42,8 @@ from .schemas import (
 )
 
 T = TypeVar("T")
+# (400 / 413 / 415 from the request guard are added to every /api/ POST by errors.document_errors)
 _ERRORS = {
-    400: {"model": ErrorResponse, "description": "The body is not UTF-8 JSON text."},
-    413: {"model": ErrorResponse, "description": "Request body too large."},
-    415: {"model": ErrorResponse, "description": "Content-Type is not application/json."},
     422: {"model": ErrorResponse, "description": "A field is missing, malformed or out of range."},
 }
 
@@ -57,7 +56,7 @@ class Runtime:
         self.simulations: LRUCache[Trajectory] = LRUCache(
             L.CACHE_MAX_ENTRIES, L.CACHE_MAX_SAMPLES, lambda tr: len(tr.t)
         )
-        self.gaits: LRUCache[dict] = LRUCache(64, 64, lambda _: 1)
+        self.gaits: LRUCache[bytes] = LRUCache(64, 64, lambda _: 1)  # encoded responses
         self.maps = MapJobs(shared_dir=os.environ.get(SHARED_DIR_ENV) or None)
 
     async def run(self, fn: Callable[..., T], *args: Any) -> T:
@@ -132,8 +131,6 @@ _UI_RANGES: dict[str, tuple[float, float, float, str, str, float | None, float |
 async def defaults() -> dict:
     """The assignment's parameters and start, and for every input field a slider range for the
     UI (`min`, `max`, `step`) next to the range a request may use (`accepted*`)."""
-    from .schemas import ALLOWED
-
     params = WalkerParams()
     start = StartState()
     values = {**asdict(params), "duration": 10.0, "sample_dt": 0.005}
