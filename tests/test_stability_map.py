@@ -218,3 +218,29 @@ def test_cli_map_bad_arguments(args, needle, capsys, tmp_path):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert needle in err and len(err.splitlines()) == 1
+
+
+def test_cli_map_ctrl_c_cancels_cleanly(tmp_path):
+    """SIGINT during `walker map`: the pool is cancelled, one line on stderr, exit 130."""
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    out = tmp_path / "never.json"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "server.cli", "map", "--energy", "816", "--angles", "60:80:60",
+         "--stiffnesses", "5000:30000:60", "--workers", "2", "--out", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+    )  # fmt: skip
+    seen = b""
+    while seen.count(b"cells") < 3:  # the progress bar is moving
+        chunk = os.read(proc.stderr.fileno(), 4096)
+        assert chunk, seen
+        seen += chunk
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    text = (seen + err).decode()
+    assert proc.returncode == 130
+    assert "walker map: cancelled" in text and "Traceback" not in text
+    assert not out.exists()

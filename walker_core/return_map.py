@@ -32,7 +32,8 @@ class StepResult:
     """One step of the return map.
 
     y, dy, dx: state of the mass at the next crossing (m, m/s, m/s), NaN unless the section was
-    reached; x_rel: x - stance foot there (0 on the VLO section), m.
+    reached (a "running" step that reached it has them too); x_rel: x - stance foot there (0 on
+    the VLO section), m.
     duration: time of the step, s. length: distance between the two stance feet, m.
     outcome: "ok" (a walking step: one touchdown, double support, no flight), "running" (the
     step had a flight phase), "fell", "reversed", "no_section" (the section was not reached with
