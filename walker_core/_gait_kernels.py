@@ -297,7 +297,7 @@ def vlo_height_range(par, energy):
 
 def search_gaits(par, energy, n_coarse, n_fine, n_sym, settle_steps, rtol, atol, seed_rtol,
                  res_tol, found, stats):  # fmt: skip
-    """Find the period-1 walking gaits: fixed points of `step` on the VLO section.
+    """Find the period-1 walking gaits: fixed points of `step_map` on the VLO section.
 
     Region: y in (y_lo, y_hi) (`vlo_height_range`: y_td - 0.15 l0 < y <= l0, where the energy
     allows dx >= 0 at dy = 0), dy in (-dy_max(y), dy_max(y)) (dx > 0).
