@@ -209,3 +209,22 @@ def test_cli_gaits_bad_argument(capsys):
     assert main(["gaits", "--touchdown-angle", "95"]) == 2
     err = capsys.readouterr().err.strip()
     assert "touchdown_angle" in err and len(err.splitlines()) == 1
+
+
+@pytest.mark.parametrize(("length", "mass", "gravity"), [(0.01, 160.0, 9.81), (2.0, 8000.0, 1.62)])
+def test_dynamically_similar_walkers_have_the_same_gaits(gaits, length, mass, gravity):
+    """Scaling l0, m and g (k and E scaled to match) scales the gaits and keeps the multipliers."""
+    time = np.sqrt(length * 9.81 / gravity)
+    m = mass / 80.0
+    k = 10000.0 * m / time**2
+    energy = 810.0 * m * length**2 / time**2
+    p = WalkerParams(rest_length=length, mass=mass, gravity=gravity, stiffness=k, energy=energy)
+    scaled = find_gaits(p)
+    assert len(scaled) == len(gaits)
+    for a, b in zip(scaled, gaits, strict=True):
+        assert np.abs(np.array(a.eigenvalues) - np.array(b.eigenvalues)).max() < 1e-6
+        assert abs(a.y / length - b.y) < 1e-9 and abs(a.dy * time / length - b.dy) < 1e-8
+        assert abs(a.step_duration / time - b.step_duration) < 1e-9
+        assert a.stable == b.stable and a.symmetric == b.symmetric
+        r = return_map(p, a.y, a.dy)
+        assert abs(r.y - a.y) < 1e-9 * length

@@ -9,6 +9,7 @@ trajectory.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -62,7 +63,7 @@ class PeriodicGait:
     (largest modulus first); spectral_radius = max |eigenvalue|; stable = spectral_radius < 1;
     symmetric = |dy| < 1e-8 at VLO (the step is time-reversal symmetric about VLO);
     residual = |P(s) - s| at the fixed point; trajectory: one step, VLO to next VLO, sampled at
-    1 ms.
+    1 ms (at its two ends if the step is shorter).
     """
 
     params: WalkerParams
@@ -162,33 +163,61 @@ def section_multipliers(
     return eigenvalues_of(jac)
 
 
+REFERENCE = (80.0, 1.0, 9.81)  # mass (kg), rest length (m), gravity (m/s^2) of the search
+
+
+def scaled_problem(params: WalkerParams) -> tuple[WalkerParams, float, float]:
+    """The dynamically similar walker with the reference mass, leg length and gravity, and the
+    length and time scales (L, T) back to `params`: y = L y', dy = (L / T) dy', t = T t'.
+
+    The search's tolerances and steps are absolute (m, m/s); searching the similar walker makes
+    them relative to l0 and sqrt(g l0). The multipliers do not change.
+    """
+    if (params.mass, params.rest_length, params.gravity) == REFERENCE:
+        return params, 1.0, 1.0
+    m_ref, l_ref, g_ref = REFERENCE
+    mass_scale = params.mass / m_ref
+    length = params.rest_length / l_ref
+    time = math.sqrt(length * g_ref / params.gravity)
+    similar = params.replace(
+        mass=m_ref, rest_length=l_ref, gravity=g_ref,
+        stiffness=params.stiffness * time**2 / mass_scale,
+        energy=params.energy * time**2 / (mass_scale * length**2),
+    )  # fmt: skip
+    return similar, length, time
+
+
 def gait_rows(params: WalkerParams, rtol: float = RTOL) -> tuple[list[GaitRow], np.ndarray]:
     """The periodic gaits' numbers at `params` (unsorted) and the search statistics
     [step-map calls outside Newton, seed steps with flight, valid seed steps, walking seed steps].
+
+    The search runs on the dynamically similar walker of `scaled_problem`.
     """
-    par = params.as_array()
+    similar, length, time = scaled_problem(params)
+    speed = length / time
+    par = similar.as_array()
     found = np.zeros((gk.MAX_GAITS, gk.N_COLS))
     stats = np.zeros(4)
     n = gk.search_gaits_c(
-        par, params.energy, N_COARSE, N_FINE, N_SYMMETRIC, SETTLE_STEPS,
+        par, similar.energy, N_COARSE, N_FINE, N_SYMMETRIC, SETTLE_STEPS,
         rtol, rtol, SEED_RTOL, RESIDUAL_TOLERANCE, found, stats,
     )  # fmt: skip
     rows = []
     jac = np.empty((2, 2))
     for i in range(n):
         y, dy = found[i, gk.COL_Y], found[i, gk.COL_DY]
-        if not gk.jacobian_c(par, params.energy, y, dy, JACOBIAN_STEP, rtol, rtol,
+        if not gk.jacobian_c(par, similar.energy, y, dy, JACOBIAN_STEP, rtol, rtol,
                              jac):  # fmt: skip
             continue  # on the edge of the walking region: its stability is not defined
         rows.append(
             GaitRow(
-                y=float(y),
-                dy=float(dy),
-                dx=float(found[i, gk.COL_DX]),
-                step_duration=float(found[i, gk.COL_DURATION]),
-                step_length=float(found[i, gk.COL_LENGTH]),
-                double_support_time=float(found[i, gk.COL_DOUBLE]),
-                residual=float(found[i, gk.COL_RESIDUAL]),
+                y=float(y * length),
+                dy=float(dy * speed),
+                dx=float(found[i, gk.COL_DX] * speed),
+                step_duration=float(found[i, gk.COL_DURATION] * time),
+                step_length=float(found[i, gk.COL_LENGTH] * length),
+                double_support_time=float(found[i, gk.COL_DOUBLE] * time),
+                residual=float(found[i, gk.COL_RESIDUAL] * length),
                 eigenvalues=eigenvalues_of(jac),
             )  # fmt: skip
         )
@@ -197,7 +226,8 @@ def gait_rows(params: WalkerParams, rtol: float = RTOL) -> tuple[list[GaitRow], 
 
 def _gait_from_row(params: WalkerParams, row: GaitRow) -> PeriodicGait:
     start = StartState(x=0.0, y=row.y, dy=row.dy, foot_1=0.0, foot_2=None)
-    traj = simulate(params, duration=row.step_duration, sample_dt=TRAJECTORY_DT, start=start)
+    dt = min(TRAJECTORY_DT, row.step_duration)  # a step shorter than 1 ms: its two ends
+    traj = simulate(params, duration=row.step_duration, sample_dt=dt, start=start)
     bw = params.body_weight
     peak = max(float(np.max(leg.force_y)) for leg in traj.legs) / bw
     radius = row.spectral_radius
