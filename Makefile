@@ -30,6 +30,7 @@ test: lint
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_simulate.py
+	$(BIN)/python benchmarks/bench_gaits.py
 
 # Builds the Dockerfile with podman (../shared/tools/container-smoke.sh) and checks the container.
 docker-test:
