@@ -17,6 +17,7 @@ import numpy as np
 from numba import njit
 
 from ._integrator import build_dense, dense_eval, rk_step, step_factor
+from ._samples import N_ROWS, write_sample
 from .dynamics import REST_LENGTH, TOUCHDOWN_HEIGHT, TOUCHDOWN_REACH, acceleration
 
 EVENT_TOUCHDOWN = 0
@@ -137,9 +138,8 @@ def run(
     par,
     t_end,
     sample_dt,
-    samples,
+    block,
     sample_contact,
-    sample_feet,
     ev_t,
     ev_kind,
     ev_leg,
@@ -160,11 +160,10 @@ def run(
 ):
     """Integrate from s0 until t_end, a terminal event, or the requested section crossing.
 
-    Writes uniform samples (`samples` (4, n): x, y, dx, dy; `sample_contact`, `sample_feet`
-    (2, n)), events, section crossings, the time spent in
-    flight / single / double support (`phase_time`) and the final [x, y, dx, dy, foot1, foot2,
-    contact1, contact2, attempted steps] (`final_state`).
-    Returns (status, t_final, n_events, n_sections, n_samples_written).
+    Writes uniform samples (`block` (N_ROWS, n) and `sample_contact` (2, n), see `_samples`),
+    events, section crossings, the time spent in flight / single / double support
+    (`phase_time`) and the final [x, y, dx, dy, foot1, foot2, contact1, contact2, attempted
+    steps] (`final_state`). Returns (status, t_final, n_events, n_sections, n_samples_written).
     """
     s = s0.copy()
     feet = feet0.copy()
@@ -182,16 +181,12 @@ def run(
     vals = np.empty(N_EVENT_FUNCTIONS)
     _values(s, feet, contact, par, section, g_prev)
 
-    n_samples = samples.shape[1]
+    n_samples = block.shape[1]
     cap_events = ev_t.shape[0]
     cap_sections = sec_t.shape[0]
     k = 0
     if n_samples > 0:
-        for j in range(4):
-            samples[j, 0] = s[j]
-        for i in range(2):
-            sample_contact[i, 0] = contact[i]
-            sample_feet[i, 0] = feet[i]
+        write_sample(block, sample_contact, 0, 0.0, s, feet, contact, par)
         k = 1
     t = 0.0
     t_phase = 0.0
@@ -251,11 +246,7 @@ def run(
             while k < n_samples and (k * sample_dt <= t_new or last):
                 th = min(1.0, (k * sample_dt - t) / h)
                 dense_eval(s, F, th, tmp)
-                for j in range(4):
-                    samples[j, k] = tmp[j]
-                for i in range(2):
-                    sample_contact[i, k] = contact[i]
-                    sample_feet[i, k] = feet[i]
+                write_sample(block, sample_contact, k, k * sample_dt, tmp, feet, contact, par)
                 k += 1
             t = t_new
             for j in range(4):
@@ -271,11 +262,7 @@ def run(
         t_e = t + theta_e * h
         while k < n_samples and k * sample_dt < t_e:
             dense_eval(s, F, (k * sample_dt - t) / h, tmp)
-            for j in range(4):
-                samples[j, k] = tmp[j]
-            for i in range(2):
-                sample_contact[i, k] = contact[i]
-                sample_feet[i, k] = feet[i]
+            write_sample(block, sample_contact, k, k * sample_dt, tmp, feet, contact, par)
             k += 1
         dense_eval(s, F, theta_e, s)
         t = t_e
@@ -350,9 +337,8 @@ def run_to_section(s0, feet0, contact0, next_leg0, par, section, crossings, t_ma
     Returns (status, t, state_at_crossing (4,), stance foot, stance leg (1/2), touchdowns,
     phase_time (3,)). status is STATUS_SECTION_REACHED on success. Callable from compiled code.
     """
-    empty2 = np.empty((4, 0))
+    empty_block = np.empty((N_ROWS, 0))
     empty_c = np.empty((2, 0), dtype=np.int8)
-    empty_f = np.empty((2, 0))
     cap = 64 + 8 * crossings
     ev_t = np.empty(cap)
     ev_kind = np.empty(cap, dtype=np.int8)
@@ -366,7 +352,7 @@ def run_to_section(s0, feet0, contact0, next_leg0, par, section, crossings, t_ma
     phase_time = np.zeros(3)
     final = np.empty(9)
     status, t, n_ev, n_sec, _ = run(
-        s0, feet0, contact0, next_leg0, par, t_max, 1.0, empty2, empty_c, empty_f,
+        s0, feet0, contact0, next_leg0, par, t_max, 1.0, empty_block, empty_c,
         ev_t, ev_kind, ev_leg, ev_foot, ev_state, section, crossings,
         sec_t, sec_state, sec_foot, sec_leg, phase_time, final, rtol, atol, 0.1, 10_000_000,
     )  # fmt: skip

@@ -1,4 +1,6 @@
-"""Per-sample leg and energy quantities from sampled states (compiled, one pass)."""
+"""What one output sample holds: the state, each leg's foot, length and force, and the energies
+(compiled). The hybrid loop calls `write_sample` for every grid time it passes.
+"""
 
 from __future__ import annotations
 
@@ -8,47 +10,50 @@ from numba import njit
 
 from .dynamics import GRAVITY, MASS, REST_LENGTH, STIFFNESS
 
-# rows of the block written by `derive`
-LEG_ROWS = ("foot_x", "length", "force", "force_x", "force_y")  # leg 1 rows 0..4, leg 2 rows 5..9
-KINETIC, GRAVITATIONAL, SPRING, TOTAL = 10, 11, 12, 13
-N_ROWS = 14
+# rows of the sample block
+T, X, Y, DX, DY = 0, 1, 2, 3, 4
+LEG_ROWS = ("foot_x", "length", "force", "force_x", "force_y")
+LEG_1, LEG_2 = 5, 10  # first row of each leg's LEG_ROWS
+KINETIC, GRAVITATIONAL, SPRING, TOTAL = 15, 16, 17, 18
+N_ROWS = 19
 
 
-@njit(cache=True)
-def derive(samples, contact, feet, par, out):
-    """Fill out (N_ROWS, n) from samples (4, n), contact (2, n) and feet (2, n)."""
+@njit(cache=True, inline="always")
+def write_sample(block, in_contact, q, t, s, feet, contact, par):
+    """Fill column q of block (N_ROWS, n) and in_contact (2, n) for state s at time t."""
     m = par[MASS]
     l0 = par[REST_LENGTH]
     k = par[STIFFNESS]
-    g = par[GRAVITY]
-    n = samples.shape[1]
-    for q in range(n):
-        x = samples[0, q]
-        y = samples[1, q]
-        vx = samples[2, q]
-        vy = samples[3, q]
-        spring = 0.0
-        for i in range(2):
-            r = 5 * i
-            if contact[i, q]:
-                rx = x - feet[i, q]
-                length = math.sqrt(rx * rx + y * y)
-                force = k * (l0 - length)
-                out[r, q] = feet[i, q]
-                out[r + 1, q] = length
-                out[r + 2, q] = force
-                out[r + 3, q] = force * rx / length
-                out[r + 4, q] = force * y / length
-                spring += 0.5 * k * (l0 - length) * (l0 - length)
-            else:
-                out[r, q] = math.nan
-                out[r + 1, q] = l0
-                out[r + 2, q] = 0.0
-                out[r + 3, q] = 0.0
-                out[r + 4, q] = 0.0
-        kinetic = 0.5 * m * (vx * vx + vy * vy)
-        gravitational = m * g * y
-        out[KINETIC, q] = kinetic
-        out[GRAVITATIONAL, q] = gravitational
-        out[SPRING, q] = spring
-        out[TOTAL, q] = kinetic + gravitational + spring
+    x = s[0]
+    y = s[1]
+    block[T, q] = t
+    block[X, q] = x
+    block[Y, q] = y
+    block[DX, q] = s[2]
+    block[DY, q] = s[3]
+    spring = 0.0
+    for i in range(2):
+        r = LEG_1 + 5 * i
+        in_contact[i, q] = contact[i]
+        if contact[i]:
+            rx = x - feet[i]
+            length = math.sqrt(rx * rx + y * y)
+            force = k * (l0 - length)
+            block[r, q] = feet[i]
+            block[r + 1, q] = length
+            block[r + 2, q] = force
+            block[r + 3, q] = force * rx / length
+            block[r + 4, q] = force * y / length
+            spring += 0.5 * k * (l0 - length) * (l0 - length)
+        else:
+            block[r, q] = math.nan
+            block[r + 1, q] = l0
+            block[r + 2, q] = 0.0
+            block[r + 3, q] = 0.0
+            block[r + 4, q] = 0.0
+    kinetic = 0.5 * m * (s[2] * s[2] + s[3] * s[3])
+    gravitational = m * par[GRAVITY] * y
+    block[KINETIC, q] = kinetic
+    block[GRAVITATIONAL, q] = gravitational
+    block[SPRING, q] = spring
+    block[TOTAL, q] = kinetic + gravitational + spring

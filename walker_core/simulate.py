@@ -94,9 +94,8 @@ def simulate(
 
 
 def _run(state, feet, contact, next_leg, par, duration, sample_dt, n_samples, rtol, atol, cap):
-    samples = np.empty((4, n_samples))
+    block = np.empty((_samples.N_ROWS, n_samples))
     sample_contact = np.empty((2, n_samples), dtype=np.int8)
-    sample_feet = np.empty((2, n_samples))
     ev_t = np.empty(cap)
     ev_kind = np.empty(cap, dtype=np.int8)
     ev_leg = np.empty(cap, dtype=np.int8)
@@ -110,7 +109,7 @@ def _run(state, feet, contact, next_leg, par, duration, sample_dt, n_samples, rt
     final = np.empty(9)
     status, t_end, n_ev, n_sec, n_written = eng.run(
         state, feet, contact, next_leg, par, duration, sample_dt,
-        samples, sample_contact, sample_feet,
+        block, sample_contact,
         ev_t, ev_kind, ev_leg, ev_foot, ev_state,
         eng.SECTION_VLO, 0, sec_t, sec_state, sec_foot, sec_leg,
         phase_time, final, rtol, atol, MAX_STEP, 2_000_000_000,
@@ -118,9 +117,8 @@ def _run(state, feet, contact, next_leg, par, duration, sample_dt, n_samples, rt
     return {
         "status": int(status),
         "t_end": float(t_end),
-        "samples": samples[:, :n_written],
+        "block": block[:, :n_written],
         "contact": sample_contact[:, :n_written],
-        "feet": sample_feet[:, :n_written],
         "events": (ev_t[:n_ev], ev_kind[:n_ev], ev_leg[:n_ev], ev_foot[:n_ev], ev_state[:n_ev]),
         "sections": (sec_t[:n_sec], sec_state[:n_sec], sec_leg[:n_sec]),
         "phase_time": phase_time,
@@ -135,20 +133,16 @@ def _frozen(a: np.ndarray) -> np.ndarray:
 
 
 def _assemble(params, start, duration, sample_dt, raw) -> Trajectory:
-    s = raw["samples"]
-    contact = raw["contact"]
-    n = s.shape[1]
-    block = np.empty((_samples.N_ROWS, n))
-    _samples.derive(s, contact, raw["feet"], params.as_array(), block)
+    block = raw["block"]
     block.setflags(write=False)
-    t = _frozen(np.arange(n) * sample_dt)
-    x, y, dx, dy = (_frozen(s[j]) for j in range(4))
-    on = contact.astype(bool)
-    legs = [LegSamples(i + 1, block[5 * i], _frozen(on[i]), *block[5 * i + 1 : 5 * i + 5])
-            for i in range(2)]  # fmt: skip
-    energy = EnergySamples(*block[_samples.KINETIC : _samples.TOTAL + 1])
+    S = _samples
+    t, x, y, dx, dy = (block[r] for r in (S.T, S.X, S.Y, S.DX, S.DY))
+    on = _frozen(raw["contact"].view(np.bool_))
+    legs = [LegSamples(i + 1, block[r], on[i], *block[r + 1 : r + 5])
+            for i, r in enumerate((S.LEG_1, S.LEG_2))]  # fmt: skip
+    energy = EnergySamples(*block[S.KINETIC : S.TOTAL + 1])
     total = energy.total
-    phase = _frozen(contact[0] + contact[1])
+    phase = _frozen(raw["contact"][0] + raw["contact"][1])
 
     ev_t, ev_kind, ev_leg, ev_foot, ev_state = raw["events"]
     kinds = ["touchdown" if kind == eng.KIND_TOUCHDOWN else "takeoff" for kind in ev_kind.tolist()]
@@ -177,7 +171,7 @@ def _assemble(params, start, duration, sample_dt, raw) -> Trajectory:
         mean_step_length=float(np.diff(td_foot).mean()) if len(td_t) > 1 else math.nan,
         double_support_fraction=float(pt[2] / total_time),
         flight_fraction=float(pt[0] / total_time),
-        energy_drift=float(np.abs(total - total[0]).max()),
+        energy_drift=float(max(total.max() - total[0], total[0] - total.min())),
         peak_vertical_force_leg_1=float(legs[0].force_y.max() / bw),
         peak_vertical_force_leg_2=float(legs[1].force_y.max() / bw),
         end_time=t_end,
