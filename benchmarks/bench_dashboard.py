@@ -3,7 +3,7 @@ frame rate each of 20 simultaneous sessions receives.
 
     .venv/bin/python benchmarks/bench_dashboard.py [--moves 40] [--sessions 20] [--seconds 5]
 
-Starts `uvicorn server.app:create_app` on a free loopback port in a subprocess. Latency: time
+Starts `walker serve` on a free loopback port in a subprocess. Latency: time
 from a slider's input event to the page having redrawn every panel with the answer (debounce
 included), measured in the page with performance.now(). Frames: each session is a Python
 websocket client speaking viser's protocol through the same-origin relay (`/viser/ws/{id}`), with
@@ -50,9 +50,8 @@ def start_server(port: int) -> subprocess.Popen:
         [
             sys.executable,
             "-m",
-            "uvicorn",
-            "--factory",
-            "server.app:create_app",
+            "server.cli",
+            "serve",
             "--host",
             "127.0.0.1",
             "--port",

@@ -16,6 +16,11 @@ import walker_core
 
 from . import api, dashboard
 
+#: uvicorn settings every way of serving the app uses (`walker serve`, tests, benchmarks).
+#: No permessage-deflate: compressing every relayed 3D frame cost the event loop most of its
+#: time with 20 tabs open, and the frames are small msgpack messages on a LAN.
+UVICORN_SETTINGS = {"ws_per_message_deflate": False, "timeout_graceful_shutdown": 5}
+
 
 def create_app() -> FastAPI:
     """A new application instance (tests create one each; `walker serve` runs one)."""

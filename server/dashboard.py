@@ -48,7 +48,7 @@ from .schemas import SimulateRequest
 WEBUI_DIR = (Path(__file__).parent / "webui").resolve()  # server/webui -> ../webui (package data)
 PLOTLY_JS = Path(__import__("plotly").__file__).parent / "package_data" / "plotly.min.js"
 VISER_CLIENT = Path(viser.__file__).parent / "client" / "build" / "index.html"
-MAX_FIGURE_POINTS = 800  # samples per time series sent to the page (plot cost)
+MAX_FIGURE_POINTS = 500  # samples per time series sent to the page (plot cost)
 POOL_THREAD = re.compile(r".*_\d+$")  # ThreadPoolExecutor workers: shared pools, not per tab
 SESSION_ID = re.compile(r"^[A-Za-z0-9_-]{8,64}$")
 TIME_PUSH_SECONDS = 0.05  # how often a tab is told its animation time

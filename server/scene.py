@@ -28,6 +28,7 @@ FRAME_RATE = 60.0  # animation frames per second sent to each tab
 SPEEDS = (0.25, 0.5, 1.0, 2.0, 4.0)  # allowed playback speeds
 TRAIL_SECONDS = 2.5  # length of the fading trail of the mass path
 EVENT_MARKER_SECONDS = 0.25  # how long a touchdown / take-off marker stays (animation time)
+MIN_FRAME_RATE = 5.0  # lowest frame rate a page may ask for (see Session.control "fps")
 COIL_TURNS = 9
 COIL_POINTS_PER_TURN = 10
 COIL_RADIUS = 0.035  # m
@@ -47,33 +48,40 @@ TOUCHDOWN_RGB = (44, 160, 44)
 TAKEOFF_RGB = (255, 127, 14)
 
 
+_COIL_S = np.linspace(0.0, 1.0, COIL_TURNS * COIL_POINTS_PER_TURN + 1)
+_COIL_COS = COIL_RADIUS * np.cos(2.0 * np.pi * COIL_TURNS * _COIL_S)
+_COIL_SIN = COIL_RADIUS * np.sin(2.0 * np.pi * COIL_TURNS * _COIL_S)
+
+
 def coil_segments(foot: np.ndarray, mass: np.ndarray, rest_length: float) -> np.ndarray:
     """A coil spring from foot to mass as (N, 2, 3) float32 line segments.
 
     The number of turns is fixed, so the coil visibly compresses as the leg shortens; straight
-    end pieces of 8% of the rest length each connect it to the foot and the mass."""
-    axis = mass - foot
-    length = float(np.linalg.norm(axis))
+    end pieces of 8% of the rest length each connect it to the foot and the mass. (Called for
+    every leg of every tab at the frame rate: plain arithmetic on precomputed turns.)"""
+    ax, ay, az = (float(mass[i] - foot[i]) for i in range(3))
+    length = math.sqrt(ax * ax + ay * ay + az * az)
     if length < 1e-9:
         return np.zeros((1, 2, 3), np.float32)
-    e = axis / length
-    u = np.cross(e, np.array([0.0, 1.0, 0.0]))
-    if np.linalg.norm(u) < 1e-6:
-        u = np.cross(e, np.array([1.0, 0.0, 0.0]))
-    u /= np.linalg.norm(u)
-    v = np.cross(e, u)
+    e = np.array([ax, ay, az]) / length
+    u = np.array([-e[2], 0.0, e[0]])  # e x (0, 1, 0): in the walker's plane
+    norm_u = math.hypot(u[0], u[2])
+    if norm_u < 1e-6:  # leg along y (never in the planar walker): any perpendicular will do
+        u, norm_u = np.array([0.0, e[2], -e[1]]), math.hypot(e[1], e[2])
+    u /= norm_u
+    v = np.array([e[1] * u[2] - e[2] * u[1], e[2] * u[0] - e[0] * u[2], e[0] * u[1] - e[1] * u[0]])
     end = min(0.08 * rest_length, 0.3 * length)
-    n = COIL_TURNS * COIL_POINTS_PER_TURN + 1
-    s = np.linspace(0.0, 1.0, n)
-    phase = 2.0 * np.pi * COIL_TURNS * s
-    along = end + s * (length - 2.0 * end)
-    helix = (
-        foot
-        + np.outer(along, e)
-        + COIL_RADIUS * (np.outer(np.cos(phase), u) + np.outer(np.sin(phase), v))
-    )
-    pts = np.vstack([foot, foot + end * e, helix, mass - end * e, mass]).astype(np.float32)
-    return np.stack([pts[:-1], pts[1:]], axis=1)
+    along = end + _COIL_S * (length - 2.0 * end)
+    pts = np.empty((len(_COIL_S) + 4, 3))
+    pts[0] = foot
+    pts[1] = foot + end * e
+    pts[2:-2] = foot + along[:, None] * e + _COIL_COS[:, None] * u + _COIL_SIN[:, None] * v
+    pts[-2] = mass - end * e
+    pts[-1] = mass
+    segs = np.empty((len(pts) - 1, 2, 3), np.float32)
+    segs[:, 0] = pts[:-1]
+    segs[:, 1] = pts[1:]
+    return segs
 
 
 class WalkerDrawing:
@@ -209,7 +217,9 @@ class WalkerDrawing:
         self.trail.colors = colours
 
     def _draw_events(self, t: float) -> None:
-        recent = [e for e in self.traj.events if t - EVENT_MARKER_SECONDS <= e.t <= t]
+        lo = np.searchsorted(self.event_t, t - EVENT_MARKER_SECONDS, side="left")
+        hi = np.searchsorted(self.event_t, t, side="right")
+        recent = self.traj.events[lo:hi]
         for kind, marker in (
             ("touchdown", self.touchdown_marker),
             ("takeoff", self.takeoff_marker),
@@ -234,6 +244,8 @@ class Session:
     client: object | None = None
     drawing: WalkerDrawing | None = None
     frames: int = 0  # frames drawn for this tab
+    frame_rate: float = FRAME_RATE  # frames/s this tab asked for (its browser keeps up with)
+    last_frame: float = 0.0  # perf_counter time of the last frame sent
     lock: threading.RLock = field(default_factory=threading.RLock)
 
     @property
@@ -269,11 +281,22 @@ class Session:
             self.drawing.draw(self.t)
 
     def control(self, msg: dict) -> None:
-        """Apply a playback message from the page: play, pause, speed, loop, seek (ValueError if
-        a value is bad)."""
+        """Apply a playback message from the page: play, pause, speed, loop, seek, fps
+        (ValueError if a value is bad).
+
+        fps: the frame rate the page's browser keeps up with (a software-rendered WebGL canvas
+        may not manage 60 frames/s; frames it cannot draw would queue up and starve the page)."""
         kind = msg.get("type")
         with self.lock:
-            if kind == "play":
+            if kind == "fps":
+                rate = float(msg.get("value", 0))
+                if not MIN_FRAME_RATE <= rate <= FRAME_RATE:
+                    raise ValueError(
+                        f"fps = {rate:g} is out of range: "
+                        f"need {MIN_FRAME_RATE:g} <= fps <= {FRAME_RATE:g}"
+                    )
+                self.frame_rate = rate
+            elif kind == "play":
                 if self.t >= self.t_end:
                     self.t = 0.0
                 self.playing = True
@@ -294,7 +317,8 @@ class Session:
                 self._draw()
             else:
                 raise ValueError(
-                    f"unknown control message type {kind!r}: need play, pause, speed, loop or seek"
+                    f"unknown control message type {kind!r}: "
+                    "need play, pause, speed, loop, seek or fps"
                 )
 
     def advance(self, dt_wall: float) -> None:
@@ -307,6 +331,10 @@ class Session:
                         self.t = 0.0
                     else:
                         self.t, self.playing = self.t_end, False
+                now = time.perf_counter()
+                if now - self.last_frame < 0.98 / self.frame_rate:
+                    return  # this tab asked for fewer frames
+                self.last_frame = now
                 self._draw()
 
     def _draw(self) -> None:
@@ -323,6 +351,7 @@ class Session:
             "playing": self.playing,
             "speed": self.speed,
             "loop": self.loop,
+            "fps": self.frame_rate,
             "seq": self.seq,
             "connected": self.client is not None,
         }

@@ -38,11 +38,13 @@ def _free_port() -> int:
 def base_url():
     import uvicorn
 
-    from server.app import create_app
+    from server.app import UVICORN_SETTINGS, create_app
 
     port = _free_port()
     server = uvicorn.Server(
-        uvicorn.Config(create_app(), host="127.0.0.1", port=port, log_level="warning")
+        uvicorn.Config(
+            create_app(), host="127.0.0.1", port=port, log_level="warning", **UVICORN_SETTINGS
+        )
     )
     thread = threading.Thread(target=server.run, daemon=True)
     thread.start()

@@ -8,7 +8,7 @@ import { Session, newSessionId } from "./session.js";
 import { StabilityMap } from "./stability.js";
 
 const SAMPLE_DT = 0.005; // s, the run behind the scene and the panels
-const SLIDER_DEBOUNCE_MS = 30;
+const SLIDER_DEBOUNCE_MS = 15;
 const GAITS_DEBOUNCE_MS = 250;
 
 // Exposed for the browser tests and for curious students (read-only use).
@@ -147,6 +147,23 @@ function onState(msg) {
   panels.setTime(msg.t);
 }
 
+// Frame pacing: when this page's main thread lags (a software-rendered 3D canvas that cannot
+// draw 60 frames/s keeps it busy), ask the server for fewer 3D frames; when it is idle again,
+// for more. A GPU browser stays at the full rate.
+const FPS_MAX = 60, FPS_MIN = 5, LAG_PROBE_MS = 200;
+let fps = FPS_MAX, quiet = 0;
+function paceFrames() {
+  const start = performance.now();
+  setTimeout(() => {
+    const lag = performance.now() - start - LAG_PROBE_MS;
+    let next = fps;
+    if (lag > 40) { next = Math.max(FPS_MIN, Math.round(fps / 2)); quiet = 0; }
+    else if (lag < 8 && ++quiet >= 10) { next = Math.min(FPS_MAX, Math.round(fps * 1.5)); quiet = 0; }
+    if (next !== fps) { fps = next; state.fps = fps; session.send({ type: "fps", value: fps }); }
+    paceFrames();
+  }, LAG_PROBE_MS);
+}
+
 function bindPlayback() {
   $("play").addEventListener("click", () => session.send({ type: state.playing ? "pause" : "play" }));
   $("speed").addEventListener("change", (e) => session.send({ type: "speed", value: Number(e.target.value) }));
@@ -179,6 +196,7 @@ async function main() {
   });
   $("reset").addEventListener("click", () => controls.set(controls.defaults(), "reset"));
   bindPlayback();
+  paceFrames();
   const { values, problems } = paramsFromURL(controls);
   if (problems.length) state.notice = problems.join("; ");
   controls.set(values, "url");

@@ -50,6 +50,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     import uvicorn
 
+    from ..app import UVICORN_SETTINGS
     from ..jobs import SHARED_DIR_ENV
 
     shared = None
@@ -65,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
             port=args.port,
             workers=args.workers if args.workers > 1 else None,
             log_level=args.log_level,
-            timeout_graceful_shutdown=5,
+            **UVICORN_SETTINGS,
         )
     except OSError as exc:  # e.g. the port is taken
         raise CommandError(f"cannot listen on {args.host}:{args.port}: {exc.strerror}") from exc
