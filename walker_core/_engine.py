@@ -44,6 +44,7 @@ STATUS_INTEGRATION_FAILED = 5
 
 SCAN_SPACING = 0.01  # s, event functions are checked on the interpolant at most this far apart
 EVENT_TIME_TOLERANCE = 1e-13  # s
+MAX_STEP = 0.1  # s, cap on the integrator step (event functions are also scanned inside steps)
 
 
 @njit(cache=True)
@@ -354,7 +355,7 @@ def run_to_section(s0, feet0, contact0, next_leg0, par, section, crossings, t_ma
     status, t, n_ev, n_sec, _ = run(
         s0, feet0, contact0, next_leg0, par, t_max, 1.0, empty_block, empty_c,
         ev_t, ev_kind, ev_leg, ev_foot, ev_state, section, crossings,
-        sec_t, sec_state, sec_foot, sec_leg, phase_time, final, rtol, atol, 0.1, 10_000_000,
+        sec_t, sec_state, sec_foot, sec_leg, phase_time, final, rtol, atol, MAX_STEP, 10_000_000,
     )  # fmt: skip
     touchdowns = 0
     for i in range(n_ev):

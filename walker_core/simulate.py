@@ -23,7 +23,6 @@ from .trajectory import (
 
 DEFAULT_RTOL = 1e-12
 DEFAULT_ATOL = 1e-12
-MAX_STEP = 0.02  # s, cap on the integrator step (events are also checked inside each step)
 
 _STATUS_NAMES = {
     eng.STATUS_COMPLETED: "completed",
@@ -112,7 +111,7 @@ def _run(state, feet, contact, next_leg, par, duration, sample_dt, n_samples, rt
         block, sample_contact,
         ev_t, ev_kind, ev_leg, ev_foot, ev_state,
         eng.SECTION_VLO, 0, sec_t, sec_state, sec_foot, sec_leg,
-        phase_time, final, rtol, atol, MAX_STEP, 2_000_000_000,
+        phase_time, final, rtol, atol, eng.MAX_STEP, 2_000_000_000,
     )  # fmt: skip
     return {
         "status": int(status),
