@@ -75,7 +75,7 @@ def generate() -> str:
         "from .dynamics import GRAVITY, MASS, REST_LENGTH, STIFFNESS, acceleration_xy",
         "",
         "",
-        "@njit(cache=True, fastmath=True)",
+        "@njit(cache=True)",
         "def rk_step(s, f, h, feet, contact, par, K, s_new, rtol, atol):",
         '    """Step h from s (slope f): fills K[0..12] and s_new, returns the error norm."""',
     ]
@@ -106,7 +106,7 @@ def generate() -> str:
         "    return abs(h) * err5 / math.sqrt((err5 + 0.01 * err3) * 4.0)",
         "",
         "",
-        "@njit(cache=True, fastmath=True)",
+        "@njit(cache=True)",
         "def build_dense(s, s_new, h, feet, contact, par, K, F):",
         '    """Fill F (7 x 4) with the 7th-order interpolant of the accepted step s -> s_new."""',
     ]

@@ -20,7 +20,7 @@ MAX_FACTOR = 10.0
 ERROR_EXPONENT = -1.0 / 8.0  # 1 / (order of the error estimator + 1)
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True)
 def step_factor(error_norm, rejected_before):
     """Step-size multiplier after a step with this error norm (SciPy's controller)."""
     if error_norm < 1.0:
@@ -34,7 +34,7 @@ def step_factor(error_norm, rejected_before):
     return max(MIN_FACTOR, SAFETY * error_norm**ERROR_EXPONENT)
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True)
 def dense_eval(s, F, theta, out):
     """Interpolated state at fraction theta in [0, 1] of the step that starts at s."""
     for j in range(4):
