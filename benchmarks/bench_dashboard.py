@@ -181,6 +181,7 @@ def main() -> None:
             f"slider -> updated panels, {len(lat)} moves: p50 {statistics.median(lat):.0f} ms,"
             f" p95 {percentile(lat, 95):.0f} ms, max {max(lat):.0f} ms (target p95 <= 150 ms)"
         )
+        time.sleep(5.0)  # let the browser of the latency part shut down (it takes a core)
         rates = asyncio.run(bench_frames(port, args.sessions, args.seconds))
         status = json.loads(urllib.request.urlopen(base + "/api/dashboard/status").read())
         print(

@@ -332,8 +332,10 @@ class Session:
                     else:
                         self.t, self.playing = self.t_end, False
                 now = time.perf_counter()
-                if now - self.last_frame < 0.98 / self.frame_rate:
-                    return  # this tab asked for fewer frames
+                # a tab that asked for fewer frames gets one every 1/frame_rate, to within half a
+                # tick of the animator (whose own ticks jitter)
+                if now - self.last_frame < 1.0 / self.frame_rate - 0.5 / FRAME_RATE:
+                    return
                 self.last_frame = now
                 self._draw()
 
