@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from ._export import save_by_extension
 from .gaits import gait_rows
 from .params import WalkerParams, check_finite
 
@@ -148,15 +149,7 @@ class StabilityMap:
 
     def save(self, path: str | Path) -> None:
         """Write .json, .csv or .npz by the file extension."""
-        suffix = Path(path).suffix.lower()
-        if suffix == ".json":
-            self.to_json(path)
-        elif suffix == ".csv":
-            self.to_csv(path)
-        elif suffix == ".npz":
-            self.to_npz(path)
-        else:
-            raise ValueError(f"path: unknown extension {suffix!r}; use .json, .csv or .npz")
+        save_by_extension(self, path)
 
 
 def _cell_text(v: float) -> str:

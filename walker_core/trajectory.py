@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ._export import save_by_extension
 from .params import WalkerParams
 from .start import StartState
 
@@ -213,12 +214,4 @@ class Trajectory:
 
     def save(self, path: str | Path) -> None:
         """Write CSV, JSON or npz, chosen by the file extension."""
-        suffix = Path(path).suffix.lower()
-        if suffix == ".csv":
-            self.to_csv(path)
-        elif suffix == ".json":
-            self.to_json(path)
-        elif suffix == ".npz":
-            self.to_npz(path)
-        else:
-            raise ValueError(f"out: unknown extension {suffix!r}; use .csv, .json or .npz")
+        save_by_extension(self, path)
