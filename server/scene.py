@@ -27,6 +27,8 @@ from .figures import LEG_COLOURS
 FRAME_RATE = 60.0  # animation frames per second sent to each tab
 SPEEDS = (0.25, 0.5, 1.0, 2.0, 4.0)  # allowed playback speeds
 TRAIL_SECONDS = 2.5  # length of the fading trail of the mass path
+TRAIL_SEGMENTS = 120
+TRAIL_UPDATE_SECONDS = 0.05  # wall time between trail updates (every 3rd frame at 60 frames/s)
 EVENT_MARKER_SECONDS = 0.25  # how long a touchdown / take-off marker stays (animation time)
 MIN_FRAME_RATE = 5.0  # lowest frame rate a page may ask for (see Session.control "fps")
 COIL_TURNS = 9
@@ -143,8 +145,13 @@ class WalkerDrawing:
                 **NO_SHADOW,
                 visible=False,
             )
+        age = np.linspace(0.0, 1.0, TRAIL_SEGMENTS + 1)[:, None]  # 0 oldest, 1 newest
+        colour = (np.array([250, 250, 250]) * (1 - age) + np.array(MASS_RGB) * age).astype(np.uint8)
         self.trail = scene.add_line_segments(
-            "/world/trail", points=np.zeros((1, 2, 3), np.float32), colors=MASS_RGB, thickness=0.01
+            "/world/trail",
+            points=np.zeros((TRAIL_SEGMENTS, 2, 3), np.float32),
+            colors=np.stack([colour[:-1], colour[1:]], axis=1),
+            thickness=0.01,
         )
         self.touchdown_marker = scene.add_icosphere(
             "/world/touchdown", radius=0.05, color=TOUCHDOWN_RGB, visible=False, **NO_SHADOW
@@ -165,6 +172,7 @@ class WalkerDrawing:
         self.event_t = np.array([e.t for e in traj.events])
         self._visible: dict[object, bool] = {}
         self._frame = 0
+        self._trail_drawn = -math.inf
 
     def _set_visible(self, handle, visible: bool) -> None:
         if self._visible.get(id(handle)) != visible:
@@ -189,7 +197,9 @@ class WalkerDrawing:
                 foot = mass + self.swing_offset
                 self._set_visible(self.feet[leg.leg], False)
             self.legs[leg.leg].points = coil_segments(foot, mass, self.rest_length)
-        if self._frame % 3 == 0:
+        now = time.perf_counter()
+        if now - self._trail_drawn >= TRAIL_UPDATE_SECONDS:
+            self._trail_drawn = now
             self._draw_trail(i)
         self._draw_events(float(tr.t[i]))
         if self.outcome is not None:
@@ -197,24 +207,18 @@ class WalkerDrawing:
         self._frame += 1
 
     def _draw_trail(self, i: int) -> None:
+        """Move the trail: TRAIL_SEGMENTS segments over the last TRAIL_SECONDS, oldest first.
+
+        The segment count and their colours never change (a young run repeats its first point),
+        so an update sends only the new points."""
         tr = self.traj
-        span = max(2, int(TRAIL_SECONDS / self.dt))
-        stride = max(1, span // 120)
-        i0 = max(0, i - span)
-        idx = np.arange(i0, i + 1, stride)
-        if idx[-1] != i:
-            idx = np.append(idx, i)
-        if len(idx) < 2:
-            return
+        span = max(TRAIL_SEGMENTS, int(TRAIL_SECONDS / self.dt))
+        idx = np.clip(np.linspace(i - span, i, TRAIL_SEGMENTS + 1).round().astype(int), 0, i)
         pts = np.stack([tr.x[idx], np.zeros(len(idx)), tr.y[idx]], axis=1).astype(np.float32)
-        segs = np.stack([pts[:-1], pts[1:]], axis=1)
-        age = np.linspace(0.0, 1.0, len(idx))  # 0 oldest, 1 newest
-        colour = (
-            np.array([250, 250, 250]) * (1 - age[:, None]) + np.array(MASS_RGB) * age[:, None]
-        ).astype(np.uint8)
-        colours = np.stack([colour[:-1], colour[1:]], axis=1)
+        segs = np.empty((TRAIL_SEGMENTS, 2, 3), np.float32)
+        segs[:, 0] = pts[:-1]
+        segs[:, 1] = pts[1:]
         self.trail.points = segs
-        self.trail.colors = colours
 
     def _draw_events(self, t: float) -> None:
         lo = np.searchsorted(self.event_t, t - EVENT_MARKER_SECONDS, side="left")
