@@ -234,6 +234,14 @@ class WalkerDrawing:
             self._set_visible(marker, bool(events))
 
 
+def _number(msg: dict, key: str, name: str) -> float:
+    """msg[key] as a float, or a ValueError that names the field."""
+    value = msg.get(key, 0)
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    return float(value)
+
+
 @dataclass
 class Session:
     """One browser tab: its trajectory, playback state and (once connected) its viser client."""
@@ -293,7 +301,7 @@ class Session:
         kind = msg.get("type")
         with self.lock:
             if kind == "fps":
-                rate = float(msg.get("value", 0))
+                rate = _number(msg, "value", "fps")
                 if not MIN_FRAME_RATE <= rate <= FRAME_RATE:
                     raise ValueError(
                         f"fps = {rate:g} is out of range: "
@@ -307,14 +315,14 @@ class Session:
             elif kind == "pause":
                 self.playing = False
             elif kind == "speed":
-                speed = float(msg.get("value", 0))
+                speed = _number(msg, "value", "speed")
                 if not 0.25 <= speed <= 4.0:
                     raise ValueError(f"speed = {speed:g} is out of range: need 0.25 <= speed <= 4")
                 self.speed = speed
             elif kind == "loop":
                 self.loop = bool(msg.get("value"))
             elif kind == "seek":
-                t = float(msg.get("t", 0))
+                t = _number(msg, "t", "seek t")
                 if not math.isfinite(t):
                     raise ValueError("seek t must be a finite number of seconds")
                 self.t = min(max(t, 0.0), self.t_end)
