@@ -41,7 +41,7 @@ def test_event_conditions_hold_at_event_times(long_run):
 
 
 def test_event_times_to_1e10_s(long_run):
-    """Refine each touchdown time independently by Newton on a short re-simulation."""
+    """The time error of a touchdown is |y(te) - y_td| / |dy(te)| to first order."""
     p = ASSIGNMENT
     for e in long_run.events[:6]:
         if e.kind != "touchdown":

@@ -43,18 +43,3 @@ def acceleration(s, feet, contact, par, out):
     out[1] = s[3]
     out[2] = ax
     out[3] = ay
-
-
-@njit(cache=True)
-def total_energy(s, feet, contact, par):
-    """Kinetic + gravitational + spring energy of compressed legs in contact, J."""
-    m = par[MASS]
-    l0 = par[REST_LENGTH]
-    k = par[STIFFNESS]
-    e = 0.5 * m * (s[2] * s[2] + s[3] * s[3]) + m * par[GRAVITY] * s[1]
-    for i in range(2):
-        if contact[i]:
-            rx = s[0] - feet[i]
-            compression = l0 - math.sqrt(rx * rx + s[1] * s[1])
-            e += 0.5 * k * compression * compression
-    return e

@@ -32,6 +32,16 @@ def check_finite(name: str, value: object) -> float:
     return value
 
 
+def check_range(name: str, value: object, low: float, high: float, unit: str) -> float:
+    """Finite float in [low, high], else ValueError naming the field and the range."""
+    value = check_finite(name, value)
+    if not low <= value <= high:
+        raise ValueError(
+            f"{name} = {value:g} {unit} is out of range: need {low:g} <= {name} <= {high:g}"
+        )
+    return value
+
+
 @dataclass(frozen=True, slots=True)
 class WalkerParams:
     """Parameters of the bipedal spring-mass walker.

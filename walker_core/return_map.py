@@ -18,8 +18,7 @@ from dataclasses import dataclass
 from . import _engine as eng
 from . import _gait_kernels as gk
 from .limits import MAX_TOLERANCE, MIN_TOLERANCE
-from .params import WalkerParams, check_finite
-from .simulate import check_range
+from .params import WalkerParams, check_finite, check_range
 
 SECTIONS = {"vlo": eng.SECTION_VLO, "apex": eng.SECTION_APEX}
 #: every value of `StepResult.outcome`

@@ -9,7 +9,7 @@ import numpy as np
 from . import _engine as eng
 from . import _samples
 from .limits import MAX_DURATION, MAX_SAMPLES, MAX_TOLERANCE, MIN_SAMPLE_DT, MIN_TOLERANCE
-from .params import WalkerParams, check_finite
+from .params import WalkerParams, check_range
 from .start import ASSIGNMENT_START, StartState
 from .trajectory import (
     PHASE_NAMES,
@@ -31,16 +31,6 @@ _STATUS_NAMES = {
     eng.STATUS_EVENT_LIMIT: "event_limit",
     eng.STATUS_INTEGRATION_FAILED: "integration_failed",
 }
-
-
-def check_range(name: str, value: object, low: float, high: float, unit: str) -> float:
-    """Finite float in [low, high], else ValueError naming the field and the range."""
-    value = check_finite(name, value)
-    if not low <= value <= high:
-        raise ValueError(
-            f"{name} = {value:g} {unit} is out of range: need {low:g} <= {name} <= {high:g}"
-        )
-    return value
 
 
 def event_capacity(duration: float, params: WalkerParams) -> int:
