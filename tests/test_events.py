@@ -48,3 +48,23 @@ def test_start_on_the_surface_does_not_trigger():
     traj = simulate(P, 0.05, 1e-3, start=start)
     assert all(e.t > 0.0 for e in traj.events)
     assert not any(e.kind == "touchdown" and e.t < 1e-9 for e in traj.events)
+
+
+@pytest.mark.parametrize("dy0", [0.0, 0.5, 1.0])
+def test_flight_apex_below_touchdown_height_is_a_fall_at_the_apex(dy0):
+    """A flight whose apex stays below l0 sin(alpha) can never touch down on flat ground: the run
+    ends "fell" at the apex (t = dy0 / g, exact parabola), not later when y reaches 0."""
+    y0 = P.touchdown_height - 0.2
+    assert y0 + dy0**2 / (2 * P.gravity) < P.touchdown_height
+    start = StartState(x=0.0, y=y0, dy=dy0, foot_1=None, foot_2=None, next_touchdown_leg=1)
+    traj = simulate(P, 2.0, 1e-3, start=start)
+    assert traj.status == "fell"
+    assert not traj.events
+    assert traj.metrics.end_time == pytest.approx(dy0 / P.gravity, abs=1e-10)
+
+
+def test_flight_apex_above_touchdown_height_still_touches_down():
+    """The apex check only ends flights that cannot touch down."""
+    start, _ = _flight_start(0.05, 0.1)
+    traj = simulate(P, 0.6, 1e-3, start=start)
+    assert traj.events and traj.events[0].kind == "touchdown"

@@ -26,7 +26,8 @@ EVENT_TAKEOFF_2 = 2
 EVENT_FALL = 3
 EVENT_REVERSE = 4
 EVENT_SECTION = 5
-N_EVENT_FUNCTIONS = 6
+EVENT_FLIGHT_APEX = 6  # both legs off the ground, dy: + to - (checks that a touchdown can happen)
+N_EVENT_FUNCTIONS = 7
 
 KIND_TOUCHDOWN = 0
 KIND_TAKEOFF = 1
@@ -34,6 +35,7 @@ KIND_TAKEOFF = 1
 SECTION_NONE = 0
 SECTION_VLO = 1  # single support, mass passes over the stance foot (x - foot: - to +)
 SECTION_APEX = 2  # single support, top of the arc (dy: + to -)
+SECTION_FLIGHT_APEX = 3  # flight (both legs off the ground), top of the arc (dy: + to -)
 
 STATUS_COMPLETED = 0
 STATUS_FELL = 1
@@ -55,6 +57,7 @@ def _event_values(s, feet, contact, par, out):
         out[EVENT_TAKEOFF_1 + i] = math.sqrt(rx * rx + s[1] * s[1]) - par[REST_LENGTH]
     out[EVENT_FALL] = s[1]
     out[EVENT_REVERSE] = s[2]
+    out[EVENT_FLIGHT_APEX] = s[3]
     if contact[0] + contact[1] == 1:
         stance = 0 if contact[0] else 1
         out[EVENT_SECTION] = s[0] - feet[stance]
@@ -72,7 +75,11 @@ def _active(eid, contact, section):
     if eid == EVENT_TAKEOFF_2:
         return contact[1] == 1
     if eid == EVENT_SECTION:
+        if section == SECTION_FLIGHT_APEX:
+            return n == 0
         return section != SECTION_NONE and n == 1
+    if eid == EVENT_FLIGHT_APEX:
+        return n == 0
     return True
 
 
@@ -95,7 +102,7 @@ def _crossed(rising, a, b):
 @njit(cache=True)
 def _values(s, feet, contact, par, section, out):
     _event_values(s, feet, contact, par, out)
-    if section == SECTION_APEX:
+    if section == SECTION_APEX or section == SECTION_FLIGHT_APEX:
         out[EVENT_SECTION] = s[3]
 
 
@@ -197,6 +204,9 @@ def run(
     status = STATUS_COMPLETED
     rejected = False
     steps = 0
+    if contact[0] + contact[1] == 0 and s[3] <= 0.0 and s[1] < par[TOUCHDOWN_HEIGHT]:
+        status = STATUS_FELL  # starts at or past a flight apex below the touchdown height
+        t_end = 0.0
     while t < t_end:
         steps += 1
         if steps > max_steps or h < 1e-14 * max(1.0, t):
@@ -301,6 +311,12 @@ def run(
         elif found == EVENT_REVERSE:
             status = STATUS_REVERSED
             terminal = True
+        elif found == EVENT_FLIGHT_APEX:
+            # On flat ground the swinging leg's tip is lowest relative to the mass from here on:
+            # below the touchdown height at the apex, no leg can ever touch down.
+            if s[1] < par[TOUCHDOWN_HEIGHT]:
+                status = STATUS_FELL
+                terminal = True
         else:
             if n_sections < cap_sections:
                 sec_t[n_sections] = t
