@@ -49,7 +49,7 @@ def test_kernel_step_matches_scipy_dop853():
 
     p = WalkerParams()
     par = p.as_array()
-    feet = np.array([0.0, 0.0])
+    feet = np.array([0.0, 0.0, 0.0, 0.0])  # x of both feet, then their heights
     contact = np.array([1, 0])
     s = np.array([0.01, 0.969, 1.05, -0.05])
 

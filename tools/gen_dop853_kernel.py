@@ -21,7 +21,7 @@ sys.path.insert(0, str(ROOT))
 from walker_core._tableau import E3, E5, N_STAGES, N_STAGES_EXTENDED, A, B, D  # noqa: E402
 
 TARGET = ROOT / "walker_core" / "_dop853_kernel.py"
-RHS = "acceleration_xy({x}, {y}, foot_1, foot_2, on_1, on_2, l0, k_over_m, g)"
+RHS = "acceleration_xy({x}, {y}, foot_1, foot_2, foot_1_y, foot_2_y, on_1, on_2, l0, k_over_m, g)"
 
 
 def _sum(weights, n: int, j: int) -> str:
@@ -51,6 +51,8 @@ def _prologue(lines: list[str]) -> None:
         "    s3 = s[3]",
         "    foot_1 = feet[0]",
         "    foot_2 = feet[1]",
+        "    foot_1_y = feet[2]",
+        "    foot_2_y = feet[3]",
         "    on_1 = contact[0]",
         "    on_2 = contact[1]",
         "    l0 = par[REST_LENGTH]",

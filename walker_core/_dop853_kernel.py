@@ -20,6 +20,8 @@ def rk_step(s, f, h, feet, contact, par, K, s_new, rtol, atol):
     s3 = s[3]
     foot_1 = feet[0]
     foot_2 = feet[1]
+    foot_1_y = feet[2]
+    foot_2_y = feet[3]
     on_1 = contact[0]
     on_2 = contact[1]
     l0 = par[REST_LENGTH]
@@ -35,7 +37,7 @@ def rk_step(s, f, h, feet, contact, par, K, s_new, rtol, atol):
     t3 = s3 + h * (0.05260015195876773 * k0_3)
     k1_0 = t2
     k1_1 = t3
-    k1_2, k1_3 = acceleration_xy(t0, t1, foot_1, foot_2, on_1, on_2, l0, k_over_m, g)
+    k1_2, k1_3 = acceleration_xy(t0, t1, foot_1, foot_2, foot_1_y, foot_2_y, on_1, on_2, l0, k_over_m, g)
     t0 = s0 + h * (0.0197250569845379 * k0_0
             + 0.0591751709536137 * k1_0)
     t1 = s1 + h * (0.0197250569845379 * k0_1
@@ -46,7 +48,7 @@ def rk_step(s, f, h, feet, contact, par, K, s_new, rtol, atol):
             + 0.0591751709536137 * k1_3)
     k2_0 = t2
     k2_1 = t3
-    k2_2, k2_3 = acceleration_xy(t0, t1, foot_1, foot_2, on_1, on_2, l0, k_over_m, g)
+    k2_2, k2_3 = acceleration_xy(t0, t1, foot_1, foot_2, foot_1_y, foot_2_y, on_1, on_2, l0, k_over_m, g)
     t0 = s0 + h * (0.02958758547680685 * k0_0
             + 0.08876275643042054 * k2_0)
     t1 = s1 + h * (0.02958758547680685 * k0_1
@@ -57,7 +59,7 @@ def rk_step(s, f, h, feet, contact, par, K, s_new, rtol, atol):
             + 0.08876275643042054 * k2_3)
     k3_0 = t2
     k3_1 = t3
-    k3_2, k3_3 = acceleration_xy(t0, t1, foot_1, foot_2, on_1, on_2, l0, k_over_m, g)
+    k3_2, k3_3 = acceleration_xy(t0, t1, foot_1, foot_2, foot_1_y, foot_2_y, on_1, on_2, l0, k_over_m, g)
     t0 = s0 + h * (0.2413651341592667 * k0_0
             + -0.8845494793282861 * k2_0
             + 0.924834003261792 * k3_0)
@@ -72,7 +74,7 @@ def rk_step(s, f, h, feet, contact, par, K, s_new, rtol, atol):
             + 0.924834003261792 * k3_3)
     k4_0 = t2
     k4_1 = t3
-    k4_2, k4_3 = acceleration_xy(t0, t1, foot_1, foot_2, on_1, on_2, l0, k_over_m, g)
+    k4_2, k4_3 = acceleration_xy(t0, t1, foot_1, foot_2, foot_1_y, foot_2_y, on_1, on_2, l0, k_over_m, g)
     t0 = s0 + h * (0.037037037037037035 * k0_0
             + 0.17082860872947386 * k3_0
             + 0.12546768756682242 * k4_0)
@@ -87,7 +89,7 @@ def rk_step(s, f, h, feet, contact, par, K, s_new, rtol, atol):
             + 0.12546768756682242 * k4_3)
     k5_0 = t2
     k5_1 = t3
-    k5_2, k5_3 = acceleration_xy(t0, t1, foot_1, foot_2, on_1, on_2, l0, k_over_m, g)
+    k5_2, k5_3 = acceleration_xy(t0, t1, foot_1, foot_2, foot_1_y, foot_2_y, on_1, on_2, l0, k_over_m, g)
     t0 = s0 + h * (0.037109375 * k0_0
             + 0.17025221101954405 * k3_0
             + 0.06021653898045596 * k4_0
@@ -106,7 +108,7 @@ def rk_step(s, f, h, feet, contact, par, K, s_new, rtol, atol):
             + -0.017578125 * k5_3)
     k6_0 = t2
     k6_1 = t3
-    k6_2, k6_3 = acceleration_xy(t0, t1, foot_1, foot_2, on_1, on_2, l0, k_over_m, g)
+    k6_2, k6_3 = acceleration_xy(t0, t1, foot_1, foot_2, foot_1_y, foot_2_y, on_1, on_2, l0, k_over_m, g)
     t0 = s0 + h * (0.03709200011850479 * k0_0
             + 0.17038392571223998 * k3_0
             + 0.10726203044637328 * k4_0
@@ -129,7 +131,7 @@ def rk_step(s, f, h, feet, contact, par, K, s_new, rtol, atol):
             + 0.008273789163814023 * k6_3)
     k7_0 = t2
     k7_1 = t3
-    k7_2, k7_3 = acceleration_xy(t0, t1, foot_1, foot_2, on_1, on_2, l0, k_over_m, g)
+    k7_2, k7_3 = acceleration_xy(t0, t1, foot_1, foot_2, foot_1_y, foot_2_y, on_1, on_2, l0, k_over_m, g)
     t0 = s0 + h * (0.6241109587160757 * k0_0
             + -3.3608926294469414 * k3_0
             + -0.868219346841726 * k4_0
@@ -156,7 +158,7 @@ def rk_step(s, f, h, feet, contact, par, K, s_new, rtol, atol):
             + -43.48988418106996 * k7_3)
     k8_0 = t2
     k8_1 = t3
-    k8_2, k8_3 = acceleration_xy(t0, t1, foot_1, foot_2, on_1, on_2, l0, k_over_m, g)
+    k8_2, k8_3 = acceleration_xy(t0, t1, foot_1, foot_2, foot_1_y, foot_2_y, on_1, on_2, l0, k_over_m, g)
     t0 = s0 + h * (0.47766253643826434 * k0_0
             + -2.4881146199716677 * k3_0
             + -0.590290826836843 * k4_0
@@ -187,7 +189,7 @@ def rk_step(s, f, h, feet, contact, par, K, s_new, rtol, atol):
             + -0.020331201708508627 * k8_3)
     k9_0 = t2
     k9_1 = t3
-    k9_2, k9_3 = acceleration_xy(t0, t1, foot_1, foot_2, on_1, on_2, l0, k_over_m, g)
+    k9_2, k9_3 = acceleration_xy(t0, t1, foot_1, foot_2, foot_1_y, foot_2_y, on_1, on_2, l0, k_over_m, g)
     t0 = s0 + h * (-0.9371424300859873 * k0_0
             + 5.186372428844064 * k3_0
             + 1.0914373489967295 * k4_0
@@ -222,7 +224,7 @@ def rk_step(s, f, h, feet, contact, par, K, s_new, rtol, atol):
             + -3.0467644718982196 * k9_3)
     k10_0 = t2
     k10_1 = t3
-    k10_2, k10_3 = acceleration_xy(t0, t1, foot_1, foot_2, on_1, on_2, l0, k_over_m, g)
+    k10_2, k10_3 = acceleration_xy(t0, t1, foot_1, foot_2, foot_1_y, foot_2_y, on_1, on_2, l0, k_over_m, g)
     t0 = s0 + h * (2.273310147516538 * k0_0
             + -10.53449546673725 * k3_0
             + -2.0008720582248625 * k4_0
@@ -261,7 +263,7 @@ def rk_step(s, f, h, feet, contact, par, K, s_new, rtol, atol):
             + 0.6433927460157636 * k10_3)
     k11_0 = t2
     k11_1 = t3
-    k11_2, k11_3 = acceleration_xy(t0, t1, foot_1, foot_2, on_1, on_2, l0, k_over_m, g)
+    k11_2, k11_3 = acceleration_xy(t0, t1, foot_1, foot_2, foot_1_y, foot_2_y, on_1, on_2, l0, k_over_m, g)
     n0 = s0 + h * (0.054293734116568765 * k0_0
             + 4.450312892752409 * k5_0
             + 1.8915178993145003 * k6_0
@@ -296,7 +298,7 @@ def rk_step(s, f, h, feet, contact, par, K, s_new, rtol, atol):
             + 0.04471061572777259 * k11_3)
     k12_0 = n2
     k12_1 = n3
-    k12_2, k12_3 = acceleration_xy(n0, n1, foot_1, foot_2, on_1, on_2, l0, k_over_m, g)
+    k12_2, k12_3 = acceleration_xy(n0, n1, foot_1, foot_2, foot_1_y, foot_2_y, on_1, on_2, l0, k_over_m, g)
     K[0, 0] = k0_0
     K[0, 1] = k0_1
     K[0, 2] = k0_2
@@ -445,6 +447,8 @@ def build_dense(s, s_new, h, feet, contact, par, K, F):
     s3 = s[3]
     foot_1 = feet[0]
     foot_2 = feet[1]
+    foot_1_y = feet[2]
+    foot_2_y = feet[3]
     on_1 = contact[0]
     on_2 = contact[1]
     l0 = par[REST_LENGTH]
@@ -536,7 +540,7 @@ def build_dense(s, s_new, h, feet, contact, par, K, F):
             + -0.008298 * k12_3)
     k13_0 = t2
     k13_1 = t3
-    k13_2, k13_3 = acceleration_xy(t0, t1, foot_1, foot_2, on_1, on_2, l0, k_over_m, g)
+    k13_2, k13_3 = acceleration_xy(t0, t1, foot_1, foot_2, foot_1_y, foot_2_y, on_1, on_2, l0, k_over_m, g)
     t0 = s0 + h * (0.03183464816350214 * k0_0
             + 0.028300909672366776 * k5_0
             + 0.053541988307438566 * k6_0
@@ -571,7 +575,7 @@ def build_dense(s, s_new, h, feet, contact, par, K, F):
             + 0.1413124436746325 * k13_3)
     k14_0 = t2
     k14_1 = t3
-    k14_2, k14_3 = acceleration_xy(t0, t1, foot_1, foot_2, on_1, on_2, l0, k_over_m, g)
+    k14_2, k14_3 = acceleration_xy(t0, t1, foot_1, foot_2, foot_1_y, foot_2_y, on_1, on_2, l0, k_over_m, g)
     t0 = s0 + h * (-0.42889630158379194 * k0_0
             + -4.697621415361164 * k5_0
             + 7.683421196062599 * k6_0
@@ -606,7 +610,7 @@ def build_dense(s, s_new, h, feet, contact, par, K, F):
             + -9.15095847217987 * k14_3)
     k15_0 = t2
     k15_1 = t3
-    k15_2, k15_3 = acceleration_xy(t0, t1, foot_1, foot_2, on_1, on_2, l0, k_over_m, g)
+    k15_2, k15_3 = acceleration_xy(t0, t1, foot_1, foot_2, foot_1_y, foot_2_y, on_1, on_2, l0, k_over_m, g)
     delta = s_new[0] - s0
     F[0, 0] = delta
     F[1, 0] = h * k0_0 - delta

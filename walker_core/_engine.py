@@ -5,6 +5,14 @@ touches down next, and what happens at each event. Events are located by bracket
 step's 7th-order interpolant (checked every `SCAN_SPACING` seconds inside each step, so two sign
 changes in one step are not missed) and Illinois root finding to `EVENT_TIME_TOLERANCE`.
 
+The ground is a packed profile `ground` (3, n + 1) (see `walker_core.ground`): row 0 the n
+edges (sorted, then +inf), row 1 the height of each of the n + 1 segments (segment i is
+edges[i-1] <= x < edges[i]), row 2 the lowest height from each segment on. The touchdown event
+is the swinging tip's height above the ground under it and the fall event the mass's height
+above the ground under it; both are smooth between edges, and each edge crossing (of the tip,
+and of the mass) is an event of its own, so no located event straddles a discontinuity. On flat
+ground (no edges) the two edge events are not even scanned: the loop is the flat-ground one.
+
 Event ids (`EVENT_*`) and status codes (`STATUS_*`) are the contract with `simulate.py` and
 `return_map.py`.
 """
@@ -27,7 +35,10 @@ EVENT_FALL = 3
 EVENT_REVERSE = 4
 EVENT_SECTION = 5
 EVENT_FLIGHT_APEX = 6  # both legs off the ground, dy: + to - (checks that a touchdown can happen)
-N_EVENT_FUNCTIONS = 7
+N_FLAT_EVENT_FUNCTIONS = 7  # the events that exist on flat ground
+EVENT_TIP_EDGE = 7  # the swinging leg's tip passes the next edge of the ground (x + reach: - to +)
+EVENT_MASS_EDGE = 8  # the mass passes the next edge of the ground (x: - to +)
+N_EVENT_FUNCTIONS = 9
 
 KIND_TOUCHDOWN = 0
 KIND_TAKEOFF = 1
@@ -43,6 +54,11 @@ STATUS_REVERSED = 2
 STATUS_SECTION_REACHED = 3
 STATUS_EVENT_LIMIT = 4
 STATUS_INTEGRATION_FAILED = 5
+STATUS_TRIPPED = 6  # the swinging leg's tip met the riser of a step up below its top
+
+# rows of a packed ground profile, and the state of the ground under the tip and the mass (gs)
+GROUND_EDGE, GROUND_HEIGHT, GROUND_LOWEST_AHEAD = 0, 1, 2
+GS_TIP_HEIGHT, GS_MASS_HEIGHT, GS_TIP_EDGE, GS_MASS_EDGE = 0, 1, 2, 3
 
 SCAN_SPACING = 0.01  # s, event functions are checked on the interpolant at most this far apart
 EVENT_TIME_TOLERANCE = 1e-13  # s
@@ -50,14 +66,41 @@ MAX_STEP = 0.1  # s, cap on the integrator step (event functions are also scanne
 
 
 @njit(cache=True)
-def _event_values(s, feet, contact, par, out):
-    out[EVENT_TOUCHDOWN] = s[1] - par[TOUCHDOWN_HEIGHT]
+def flat_ground():
+    """The packed profile of flat ground at height 0 (no edges)."""
+    ground = np.empty((3, 1))
+    ground[GROUND_EDGE, 0] = np.inf
+    ground[GROUND_HEIGHT, 0] = 0.0
+    ground[GROUND_LOWEST_AHEAD, 0] = 0.0
+    return ground
+
+
+@njit(cache=True)
+def segment_of(ground, x):
+    """Index of the ground segment holding x (the number of edges <= x)."""
+    lo = 0
+    hi = ground.shape[1] - 1
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if ground[GROUND_EDGE, mid] <= x:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@njit(cache=True)
+def _event_values(s, feet, contact, par, gs, out):
+    out[EVENT_TOUCHDOWN] = s[1] - par[TOUCHDOWN_HEIGHT] - gs[GS_TIP_HEIGHT]
     for i in range(2):
         rx = s[0] - feet[i]
-        out[EVENT_TAKEOFF_1 + i] = math.sqrt(rx * rx + s[1] * s[1]) - par[REST_LENGTH]
-    out[EVENT_FALL] = s[1]
+        ry = s[1] - feet[2 + i]
+        out[EVENT_TAKEOFF_1 + i] = math.sqrt(rx * rx + ry * ry) - par[REST_LENGTH]
+    out[EVENT_FALL] = s[1] - gs[GS_MASS_HEIGHT]
     out[EVENT_REVERSE] = s[2]
     out[EVENT_FLIGHT_APEX] = s[3]
+    out[EVENT_TIP_EDGE] = s[0] + par[TOUCHDOWN_REACH] - gs[GS_TIP_EDGE]
+    out[EVENT_MASS_EDGE] = s[0] - gs[GS_MASS_EDGE]
     if contact[0] + contact[1] == 1:
         stance = 0 if contact[0] else 1
         out[EVENT_SECTION] = s[0] - feet[stance]
@@ -80,12 +123,16 @@ def _active(eid, contact, section):
         return section != SECTION_NONE and n == 1
     if eid == EVENT_FLIGHT_APEX:
         return n == 0
+    if eid == EVENT_TIP_EDGE:
+        return n < 2
     return True
 
 
 @njit(cache=True)
 def _rising(eid, section):
     if eid == EVENT_TAKEOFF_1 or eid == EVENT_TAKEOFF_2:
+        return True
+    if eid == EVENT_TIP_EDGE or eid == EVENT_MASS_EDGE:
         return True
     if eid == EVENT_SECTION:
         return section == SECTION_VLO
@@ -100,14 +147,14 @@ def _crossed(rising, a, b):
 
 
 @njit(cache=True)
-def _values(s, feet, contact, par, section, out):
-    _event_values(s, feet, contact, par, out)
+def _values(s, feet, contact, par, gs, section, out):
+    _event_values(s, feet, contact, par, gs, out)
     if section == SECTION_APEX or section == SECTION_FLIGHT_APEX:
         out[EVENT_SECTION] = s[3]
 
 
 @njit(cache=True)
-def _locate(eid, section, s, F, h, feet, contact, par, a, b, ga, gb, tmp, vals):
+def _locate(eid, section, s, F, h, feet, contact, par, gs, a, b, ga, gb, tmp, vals):
     """Illinois root finding of event eid on the interpolant in theta in [a, b].
 
     ga lies before the surface and gb on or past it; returns the theta on the far side.
@@ -120,7 +167,7 @@ def _locate(eid, section, s, F, h, feet, contact, par, a, b, ga, gb, tmp, vals):
         if not (a < m < b):
             m = 0.5 * (a + b)
         dense_eval(s, F, m, tmp)
-        _values(tmp, feet, contact, par, section, vals)
+        _values(tmp, feet, contact, par, gs, section, vals)
         gm = vals[eid]
         if _crossed(_rising(eid, section), ga, gm):
             b = m
@@ -144,6 +191,7 @@ def run(
     contact0,
     next_leg0,
     par,
+    ground,
     t_end,
     sample_dt,
     block,
@@ -168,15 +216,30 @@ def run(
 ):
     """Integrate from s0 until t_end, a terminal event, or the requested section crossing.
 
-    Writes uniform samples (`block` (N_ROWS, n) and `sample_contact` (2, n), see `_samples`),
+    feet0: the x of both feet (m); a foot stands on the ground under it (its height is taken
+    from `ground`, the packed profile: `flat_ground()` for flat ground). Writes uniform
+    samples (`block` (N_ROWS, n) and `sample_contact` (2, n), see `_samples`),
     events, section crossings, the time spent in flight / single / double support
     (`phase_time`) and the final [x, y, dx, dy, foot1, foot2, contact1, contact2, attempted
     steps] (`final_state`). Returns (status, t_final, n_events, n_sections, n_samples_written).
     """
     s = s0.copy()
-    feet = feet0.copy()
+    feet = np.empty(4)
+    n_edges = ground.shape[1] - 1
+    n_funcs = N_FLAT_EVENT_FUNCTIONS if n_edges == 0 else N_EVENT_FUNCTIONS
+    for i in range(2):
+        feet[i] = feet0[i]
+        feet[2 + i] = ground[GROUND_HEIGHT, segment_of(ground, feet0[i])]
     contact = contact0.copy()
     next_leg = next_leg0
+    reach = par[TOUCHDOWN_REACH]
+    gs = np.empty(4)
+    tip_seg = segment_of(ground, s[0] + reach)
+    mass_seg = segment_of(ground, s[0])
+    gs[GS_TIP_HEIGHT] = ground[GROUND_HEIGHT, tip_seg]
+    gs[GS_TIP_EDGE] = ground[GROUND_EDGE, tip_seg]
+    gs[GS_MASS_HEIGHT] = ground[GROUND_HEIGHT, mass_seg]
+    gs[GS_MASS_EDGE] = ground[GROUND_EDGE, mass_seg]
     f = np.empty(4)
     acceleration(s, feet, contact, par, f)
     K = np.empty((16, 4))
@@ -187,7 +250,7 @@ def run(
     g_a = np.empty(N_EVENT_FUNCTIONS)
     g_b = np.empty(N_EVENT_FUNCTIONS)
     vals = np.empty(N_EVENT_FUNCTIONS)
-    _values(s, feet, contact, par, section, g_prev)
+    _values(s, feet, contact, par, gs, section, g_prev)
 
     n_samples = block.shape[1]
     cap_events = ev_t.shape[0]
@@ -204,8 +267,13 @@ def run(
     status = STATUS_COMPLETED
     rejected = False
     steps = 0
-    if contact[0] + contact[1] == 0 and s[3] <= 0.0 and s[1] < par[TOUCHDOWN_HEIGHT]:
-        status = STATUS_FELL  # starts at or past a flight apex below the touchdown height
+    tip_y = s[1] - par[TOUCHDOWN_HEIGHT]
+    if (
+        contact[0] + contact[1] == 0
+        and s[3] <= 0.0
+        and tip_y < ground[GROUND_LOWEST_AHEAD, tip_seg]
+    ):
+        status = STATUS_FELL  # starts at or past a flight apex below every ground ahead
         t_end = 0.0
     while t < t_end:
         steps += 1
@@ -228,20 +296,20 @@ def run(
         found = -1
         theta_e = 2.0
         theta_a = 0.0
-        for e in range(N_EVENT_FUNCTIONS):
+        for e in range(n_funcs):
             g_a[e] = g_prev[e]
         n_sub = max(2, int(math.ceil(h / SCAN_SPACING)))
         for sub in range(1, n_sub + 1):
             theta_b = sub / n_sub
             if sub == n_sub:
-                _values(s_new, feet, contact, par, section, g_b)
+                _values(s_new, feet, contact, par, gs, section, g_b)
             else:
                 dense_eval(s, F, theta_b, tmp)
-                _values(tmp, feet, contact, par, section, g_b)
-            for e in range(N_EVENT_FUNCTIONS):
+                _values(tmp, feet, contact, par, gs, section, g_b)
+            for e in range(n_funcs):
                 if _active(e, contact, section) and _crossed(_rising(e, section), g_a[e], g_b[e]):
                     th = _locate(
-                        e, section, s, F, h, feet, contact, par, theta_a, theta_b,
+                        e, section, s, F, h, feet, contact, par, gs, theta_a, theta_b,
                         g_a[e], g_b[e], tmp, vals,
                     )  # fmt: skip
                     if th < theta_e:
@@ -249,7 +317,7 @@ def run(
                         found = e
             if found >= 0:
                 break
-            for e in range(N_EVENT_FUNCTIONS):
+            for e in range(n_funcs):
                 g_a[e] = g_b[e]
             theta_a = theta_b
         if found < 0:
@@ -263,7 +331,7 @@ def run(
             for j in range(4):
                 s[j] = s_new[j]
                 f[j] = K[12, j]
-            for e in range(N_EVENT_FUNCTIONS):
+            for e in range(n_funcs):
                 g_prev[e] = g_b[e]
             h *= step_factor(err, rejected)
             h = min(h, h_max)
@@ -289,7 +357,8 @@ def run(
                     leg = 1 if contact[0] else 0
                 else:
                     leg = next_leg
-                feet[leg] = s[0] + par[TOUCHDOWN_REACH]
+                feet[leg] = s[0] + reach
+                feet[2 + leg] = gs[GS_TIP_HEIGHT]
                 contact[leg] = 1
                 kind = KIND_TOUCHDOWN
             else:
@@ -297,6 +366,10 @@ def run(
                 contact[leg] = 0
                 if contact[0] + contact[1] == 0:
                     next_leg = 1 - leg
+                if n_edges > 0:  # a leg swings again: its tip is over this part of the ground
+                    tip_seg = segment_of(ground, s[0] + reach)
+                    gs[GS_TIP_HEIGHT] = ground[GROUND_HEIGHT, tip_seg]
+                    gs[GS_TIP_EDGE] = ground[GROUND_EDGE, tip_seg]
                 kind = KIND_TAKEOFF
             ev_t[n_events] = t
             ev_kind[n_events] = kind
@@ -312,11 +385,30 @@ def run(
             status = STATUS_REVERSED
             terminal = True
         elif found == EVENT_FLIGHT_APEX:
-            # On flat ground the swinging leg's tip is lowest relative to the mass from here on:
-            # below the touchdown height at the apex, no leg can ever touch down.
-            if s[1] < par[TOUCHDOWN_HEIGHT]:
+            # From a flight apex on, the swinging leg's tip only goes down (and forward, dx > 0):
+            # below every ground height from its segment on, no leg can ever touch down.
+            if s[1] - par[TOUCHDOWN_HEIGHT] < ground[GROUND_LOWEST_AHEAD, tip_seg]:
                 status = STATUS_FELL
                 terminal = True
+        elif found == EVENT_TIP_EDGE:
+            new = tip_seg + 1
+            top = ground[GROUND_HEIGHT, new]
+            if top > gs[GS_TIP_HEIGHT] and s[1] - par[TOUCHDOWN_HEIGHT] < top:
+                status = STATUS_TRIPPED  # the tip meets the riser of a step up below its top
+                terminal = True
+            else:
+                tip_seg = new
+                gs[GS_TIP_HEIGHT] = top
+                gs[GS_TIP_EDGE] = ground[GROUND_EDGE, new]
+        elif found == EVENT_MASS_EDGE:
+            new = mass_seg + 1
+            if s[1] <= ground[GROUND_HEIGHT, new]:
+                status = STATUS_FELL  # the mass meets the riser of a step up
+                terminal = True
+            else:
+                mass_seg = new
+                gs[GS_MASS_HEIGHT] = ground[GROUND_HEIGHT, new]
+                gs[GS_MASS_EDGE] = ground[GROUND_EDGE, new]
         else:
             if n_sections < cap_sections:
                 sec_t[n_sections] = t
@@ -331,8 +423,9 @@ def run(
         if terminal:
             break
         acceleration(s, feet, contact, par, f)
-        _values(s, feet, contact, par, section, g_prev)
-        g_prev[found] = 0.0
+        _values(s, feet, contact, par, gs, section, g_prev)
+        if found < N_FLAT_EVENT_FUNCTIONS:  # an edge event moved on to the next edge instead
+            g_prev[found] = 0.0
         if found == EVENT_TOUCHDOWN:
             g_prev[EVENT_TAKEOFF_1 + leg] = 0.0
         rejected = False
@@ -349,11 +442,20 @@ def run(
 
 @njit(cache=True)
 def run_to_section(s0, feet0, contact0, next_leg0, par, section, crossings, t_max, rtol, atol):
-    """Integrate without samples until the `crossings`-th crossing of `section` (or a failure).
+    """Integrate on flat ground without samples until the `crossings`-th crossing of `section`
+    (or a failure).
 
     Returns (status, t, state_at_crossing (4,), stance foot, stance leg (1/2), touchdowns,
     phase_time (3,)). status is STATUS_SECTION_REACHED on success. Callable from compiled code.
     """
+    return run_to_section_on(s0, feet0, contact0, next_leg0, par, flat_ground(), section,
+                             crossings, t_max, rtol, atol)  # fmt: skip
+
+
+@njit(cache=True)
+def run_to_section_on(s0, feet0, contact0, next_leg0, par, ground, section, crossings, t_max,
+                      rtol, atol):  # fmt: skip
+    """`run_to_section` over the packed ground profile `ground`."""
     empty_block = np.empty((N_ROWS, 0))
     empty_c = np.empty((2, 0), dtype=np.int8)
     cap = 64 + 8 * crossings
@@ -369,7 +471,7 @@ def run_to_section(s0, feet0, contact0, next_leg0, par, section, crossings, t_ma
     phase_time = np.zeros(3)
     final = np.empty(9)
     status, t, n_ev, n_sec, _ = run(
-        s0, feet0, contact0, next_leg0, par, t_max, 1.0, empty_block, empty_c,
+        s0, feet0, contact0, next_leg0, par, ground, t_max, 1.0, empty_block, empty_c,
         ev_t, ev_kind, ev_leg, ev_foot, ev_state, section, crossings,
         sec_t, sec_state, sec_foot, sec_leg, phase_time, final, rtol, atol, MAX_STEP, 10_000_000,
     )  # fmt: skip

@@ -8,6 +8,7 @@ import numpy as np
 
 from . import _engine as eng
 from . import _samples
+from .ground import FLAT, FlatGround, Ground, as_ground
 from .limits import MAX_DURATION, MAX_SAMPLES, MAX_TOLERANCE, MIN_SAMPLE_DT, MIN_TOLERANCE
 from .params import WalkerParams, check_range
 from .start import ASSIGNMENT_START, StartState
@@ -30,6 +31,7 @@ _STATUS_NAMES = {
     eng.STATUS_REVERSED: "reversed",
     eng.STATUS_EVENT_LIMIT: "event_limit",
     eng.STATUS_INTEGRATION_FAILED: "integration_failed",
+    eng.STATUS_TRIPPED: "tripped",
 }
 
 
@@ -45,13 +47,16 @@ def simulate(
     sample_dt: float = 1e-3,
     start: StartState | None = None,
     *,
+    ground: Ground | dict | None = None,
     rtol: float = DEFAULT_RTOL,
     atol: float = DEFAULT_ATOL,
 ) -> Trajectory:
     """Simulate the walker for `duration` seconds, sampled every `sample_dt` seconds.
 
-    A fall, a reversal or another failure ends the run early and is reported in `status`;
-    invalid arguments raise ValueError naming the argument and its allowed range.
+    `ground`: the ground profile (`walker_core.ground`; a dict is read by `ground_from_dict`;
+    None is flat ground at height 0). A fall, a reversal, a trip or another failure ends the run
+    early and is reported in `status`; invalid arguments raise ValueError naming the argument
+    and its allowed range.
     """
     if not isinstance(params, WalkerParams):
         raise ValueError(f"params must be a WalkerParams, got {type(params).__name__}")
@@ -74,15 +79,19 @@ def simulate(
             f"duration / sample_dt asks for {n_samples} samples; at most {MAX_SAMPLES} are allowed "
             f"(increase sample_dt or shorten duration)"
         )
-    state, feet, contact, next_leg = start.packed(params)
+    ground = as_ground(ground)
+    flat_zero = isinstance(ground, FlatGround) and ground.height == 0.0
+    state, feet, contact, next_leg = start.packed(params, None if flat_zero else ground)
     par = params.as_array()
+    packed = eng.flat_ground() if flat_zero else ground.packed()
 
-    raw = _run(state, feet, contact, next_leg, par, duration, sample_dt, n_samples, rtol, atol,
-               event_capacity(duration, params))  # fmt: skip
-    return _assemble(params, start, duration, sample_dt, raw)
+    raw = _run(state, feet, contact, next_leg, par, packed, duration, sample_dt, n_samples, rtol,
+               atol, event_capacity(duration, params))  # fmt: skip
+    return _assemble(params, start, duration, sample_dt, raw, FLAT if flat_zero else ground)
 
 
-def _run(state, feet, contact, next_leg, par, duration, sample_dt, n_samples, rtol, atol, cap):
+def _run(state, feet, contact, next_leg, par, ground, duration, sample_dt, n_samples, rtol, atol,
+         cap):  # fmt: skip
     block = np.empty((_samples.N_ROWS, n_samples))
     sample_contact = np.empty((2, n_samples), dtype=np.int8)
     ev_t = np.empty(cap)
@@ -97,7 +106,7 @@ def _run(state, feet, contact, next_leg, par, duration, sample_dt, n_samples, rt
     phase_time = np.zeros(3)
     final = np.empty(9)
     status, t_end, n_ev, n_sec, n_written = eng.run(
-        state, feet, contact, next_leg, par, duration, sample_dt,
+        state, feet, contact, next_leg, par, ground, duration, sample_dt,
         block, sample_contact,
         ev_t, ev_kind, ev_leg, ev_foot, ev_state,
         eng.SECTION_VLO, 0, sec_t, sec_state, sec_foot, sec_leg,
@@ -121,13 +130,13 @@ def _frozen(a: np.ndarray) -> np.ndarray:
     return a
 
 
-def _assemble(params, start, duration, sample_dt, raw) -> Trajectory:
+def _assemble(params, start, duration, sample_dt, raw, ground=FLAT) -> Trajectory:
     block = raw["block"]
     block.setflags(write=False)
     S = _samples
     t, x, y, dx, dy = (block[r] for r in (S.T, S.X, S.Y, S.DX, S.DY))
     on = _frozen(raw["contact"].view(np.bool_))
-    legs = [LegSamples(i + 1, block[r], on[i], *block[r + 1 : r + 5])
+    legs = [LegSamples(i + 1, block[r], on[i], *block[r + 1 : r + 6])
             for i, r in enumerate((S.LEG_1, S.LEG_2))]  # fmt: skip
     energy = EnergySamples(*block[S.KINETIC : S.TOTAL + 1])
     total = energy.total
@@ -135,9 +144,12 @@ def _assemble(params, start, duration, sample_dt, raw) -> Trajectory:
 
     ev_t, ev_kind, ev_leg, ev_foot, ev_state = raw["events"]
     kinds = ["touchdown" if kind == eng.KIND_TOUCHDOWN else "takeoff" for kind in ev_kind.tolist()]
+    foot_y = np.zeros(len(ev_foot)) if ground is FLAT else np.asarray(
+        ground.height_at(ev_foot), dtype=float).reshape(-1)  # fmt: skip
     events = tuple(
-        map(Event, ev_t.tolist(), kinds, ev_leg.tolist(), ev_foot.tolist(), *ev_state.T.tolist())
-    )
+        map(Event, ev_t.tolist(), kinds, ev_leg.tolist(), ev_foot.tolist(), *ev_state.T.tolist(),
+            foot_y.tolist())
+    )  # fmt: skip
     sec_t, sec_state, sec_leg = raw["sections"]
     vlo = SectionCrossings(
         _frozen(sec_t.copy()), *(_frozen(sec_state[:, j].copy()) for j in range(4)),
@@ -170,7 +182,7 @@ def _assemble(params, start, duration, sample_dt, raw) -> Trajectory:
         t=t, x=x, y=y, dx=dx, dy=dy,
         legs=(legs[0], legs[1]), energy=energy, phase=phase, events=events, vlo=vlo,
         status=_STATUS_NAMES[raw["status"]], gait=classify_gait(pt, len(touchdowns)),
-        metrics=metrics,
+        metrics=metrics, ground=ground,
     )  # fmt: skip
 
 

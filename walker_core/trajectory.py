@@ -16,18 +16,19 @@ from pathlib import Path
 import numpy as np
 
 from ._export import save_by_extension
+from .ground import FLAT, Ground
 from .params import WalkerParams
 from .start import StartState
 
 PHASE_NAMES = ("flight", "single_support", "double_support")  # index = legs on the ground
-STATUSES = ("completed", "fell", "reversed", "event_limit", "integration_failed")
+STATUSES = ("completed", "fell", "reversed", "tripped", "event_limit", "integration_failed")
 GAITS = ("walking", "running", "mixed", "none")
 
 
 @dataclass(frozen=True, slots=True)
 class Event:
-    """A touchdown or take-off: exact time t (s), kind, leg (1 or 2), foot position (m), and the
-    state of the mass at that instant (m, m/s)."""
+    """A touchdown or take-off: exact time t (s), kind, leg (1 or 2), foot position (m), the
+    state of the mass at that instant (m, m/s), and the foot's height (the ground's there, m)."""
 
     t: float
     kind: str  # "touchdown" | "takeoff"
@@ -37,6 +38,7 @@ class Event:
     y: float
     dx: float
     dy: float
+    foot_y: float = 0.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -50,6 +52,7 @@ class LegSamples:
     force: np.ndarray  # N, k*(l0 - l) in contact, else 0
     force_x: np.ndarray  # N, horizontal component acting on the mass
     force_y: np.ndarray  # N, vertical component acting on the mass
+    foot_y: np.ndarray  # m, height of the foot (of the ground under it), NaN while swinging
 
 
 @dataclass(frozen=True, slots=True)
@@ -125,6 +128,7 @@ class Trajectory:
     status: str
     gait: str
     metrics: Metrics
+    ground: Ground = FLAT
 
     @property
     def phase_names(self) -> list[str]:
@@ -138,7 +142,8 @@ class Trajectory:
             "phase": self.phase,
         }  # fmt: skip
         for leg in self.legs:
-            for name in ("foot_x", "in_contact", "length", "force", "force_x", "force_y"):
+            for name in ("foot_x", "in_contact", "length", "force", "force_x", "force_y",
+                         "foot_y"):  # fmt: skip
                 cols[f"leg{leg.leg}_{name}"] = getattr(leg, name)
         for f in fields(EnergySamples):
             cols[f"energy_{f.name}"] = getattr(self.energy, f.name)
@@ -152,6 +157,7 @@ class Trajectory:
             "gait": self.gait,
             "params": asdict(self.params),
             "start": asdict(self.start),
+            "ground": self.ground.to_dict(),
             "duration": self.duration,
             "sample_dt": self.sample_dt,
             "t": conv(self.t),
@@ -168,13 +174,15 @@ class Trajectory:
                     "force": conv(leg.force),
                     "force_x": conv(leg.force_x),
                     "force_y": conv(leg.force_y),
+                    "foot_y": conv(leg.foot_y),
                 }
                 for leg in self.legs
             ],
             "energy": {f.name: conv(getattr(self.energy, f.name)) for f in fields(EnergySamples)},
             "phase": self.phase_names,
             "events": [
-                {"t": e.t, "kind": e.kind, "leg": e.leg, "foot_x": e.foot_x} for e in self.events
+                {"t": e.t, "kind": e.kind, "leg": e.leg, "foot_x": e.foot_x, "foot_y": e.foot_y}
+                for e in self.events
             ],
             "metrics": self.metrics.to_dict(),
         }
@@ -200,7 +208,7 @@ class Trajectory:
 
     def to_npz(self, path: str | Path) -> None:
         """Compressed npz: every column, the events, and the metadata as a JSON string."""
-        keep = ("status", "gait", "params", "start", "duration", "sample_dt", "metrics")
+        keep = ("status", "gait", "params", "start", "ground", "duration", "sample_dt", "metrics")
         meta = {k: v for k, v in self.to_dict().items() if k in keep}
         np.savez_compressed(
             path,
