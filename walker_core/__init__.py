@@ -9,8 +9,22 @@ Public API::
 from .basin import Basin, basin_of_attraction
 from .convergence import GaitConvergence, gait_of
 from .gaits import PeriodicGait, find_gaits
+from .ground import FLAT, FlatGround, Ground, RoughGround, StepGround, ground_from_dict
 from .params import PARAM_RANGES, WalkerParams
 from .return_map import StepResult, return_map
+from .robustness import (
+    LimitResult,
+    PushLimits,
+    RoughGroundSurvival,
+    RunOutcome,
+    SettledGait,
+    max_push,
+    max_step,
+    max_step_down,
+    max_step_up,
+    push_limits,
+    rough_ground_survival,
+)
 from .simulate import simulate
 from .stability_map import (
     CLASSIFICATIONS,
@@ -63,4 +77,21 @@ __all__ = [
     "return_map",
     "stability_map",
     "stability_map_energy",
+    "FLAT",
+    "FlatGround",
+    "Ground",
+    "RoughGround",
+    "StepGround",
+    "ground_from_dict",
+    "LimitResult",
+    "PushLimits",
+    "RoughGroundSurvival",
+    "RunOutcome",
+    "SettledGait",
+    "max_push",
+    "max_step",
+    "max_step_down",
+    "max_step_up",
+    "push_limits",
+    "rough_ground_survival",
 ]

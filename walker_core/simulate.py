@@ -83,7 +83,7 @@ def simulate(
     flat_zero = isinstance(ground, FlatGround) and ground.height == 0.0
     state, feet, contact, next_leg = start.packed(params, None if flat_zero else ground)
     par = params.as_array()
-    packed = eng.flat_ground() if flat_zero else ground.packed()
+    packed = FLAT.packed() if flat_zero else ground.packed()
 
     raw = _run(state, feet, contact, next_leg, par, packed, duration, sample_dt, n_samples, rtol,
                atol, event_capacity(duration, params))  # fmt: skip

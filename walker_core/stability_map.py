@@ -15,23 +15,19 @@ Classification of a cell (index into `CLASSIFICATIONS`):
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import io
 import json
 import math
-import multiprocessing
-import os
-import signal
-import threading
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ._export import save_by_extension
+from ._parallel import MapCancelled, check_options, run_chunks  # noqa: F401 (MapCancelled: API)
 from .gaits import gait_rows
 from .params import WalkerParams, check_finite
 
@@ -46,10 +42,6 @@ ARRAY_FIELDS = (
     "spectral_radius", "n_gaits", "n_stable", "stable_speed", "stable_step_duration",
     "classification",
 )  # fmt: skip
-
-
-class MapCancelled(Exception):
-    """Raised by `stability_map` when its `cancel` event was set; pending work is cancelled."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -230,26 +222,6 @@ def _grid(
 # ----- driving the executor --------------------------------------------------------------------
 
 
-def _pool_context() -> multiprocessing.context.BaseContext:
-    """fork when this process runs a single thread (fast: workers inherit the compiled code);
-    forkserver when other threads run (forking them is unsafe); spawn where fork is missing."""
-    methods = multiprocessing.get_all_start_methods()
-    if "fork" in methods and threading.active_count() == 1:
-        return multiprocessing.get_context("fork")
-    if "forkserver" in methods:
-        return multiprocessing.get_context("forkserver")
-    return multiprocessing.get_context("spawn")
-
-
-def _worker_init() -> None:
-    """Pool workers ignore Ctrl-C: the calling process cancels them."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-def _is_dask_client(executor: Any) -> bool:
-    return type(executor).__module__.startswith("distributed") and hasattr(executor, "gather")
-
-
 def _compute(
     base: WalkerParams, x_name: str, y_name: str, xs: np.ndarray, ys: np.ndarray,
     executor, workers, progress, cancel,
@@ -282,59 +254,9 @@ def _compute(
             results["stable_step_duration"][flat] = duration
             results["classification"][flat] = cls
 
-    def cancelled() -> bool:
-        return cancel is not None and cancel.is_set()
-
-    if progress is not None:
-        progress(0, total)
-    own = executor is None
-    if own:
-        n_workers = workers or os.cpu_count() or 1
-        n_workers = max(1, min(int(n_workers), len(chunks)))
-        context = _pool_context()
-        if context.get_start_method() == "fork":
-            gait_rows(base)  # compile (or load) the kernels once; the workers inherit them
-        executor = cf.ProcessPoolExecutor(
-            max_workers=n_workers, mp_context=context, initializer=_worker_init
-        )
-    done_cells = 0
-    try:
-        if _is_dask_client(executor):
-            futures = [executor.submit(_run_chunk, base_dict, names, c, pure=False) for c in chunks]
-            pending = list(futures)
-            while pending:
-                if cancelled():
-                    executor.cancel(pending)
-                    raise MapCancelled("stability map cancelled")
-                finished = [fut for fut in pending if fut.done()]
-                if not finished:
-                    time.sleep(0.02)
-                    continue
-                for fut in finished:
-                    pending.remove(fut)
-                    chunk_result = fut.result()
-                    store(chunk_result)
-                    done_cells += len(chunk_result)
-                    if progress is not None:
-                        progress(done_cells, total)
-        else:
-            futures = [executor.submit(_run_chunk, base_dict, names, c) for c in chunks]
-            pending = set(futures)
-            while pending:
-                if cancelled():
-                    for fut in pending:
-                        fut.cancel()
-                    raise MapCancelled("stability map cancelled")
-                done, pending = cf.wait(pending, timeout=0.1, return_when=cf.FIRST_COMPLETED)
-                for fut in done:
-                    chunk_result = fut.result()
-                    store(chunk_result)
-                    done_cells += len(chunk_result)
-                    if progress is not None:
-                        progress(done_cells, total)
-    finally:
-        if own:
-            executor.shutdown(wait=True, cancel_futures=True)
+    run_chunks(partial(_run_chunk, base_dict, names), chunks, executor=executor,
+               workers=workers, progress=progress, cancel=cancel, on_result=store,
+               warm_up=lambda: gait_rows(base), what="stability map")  # fmt: skip
     return {k: v.reshape(ny, nx) for k, v in results.items()}
 
 
@@ -342,13 +264,7 @@ def _map(
     x_name: str, x_values, y_name: str, y_values, fixed_name: str, fixed_value: float,
     base_params, executor, workers, progress, cancel,
 ) -> StabilityMap:  # fmt: skip
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
-                                or workers < 1):  # fmt: skip
-        raise ValueError(f"workers = {workers!r} is out of range: need an integer >= 1")
-    if progress is not None and not callable(progress):
-        raise ValueError("progress must be callable(done_cells, total_cells) or None")
-    if cancel is not None and not hasattr(cancel, "is_set"):
-        raise ValueError("cancel must have is_set() (e.g. a threading.Event) or be None")
+    check_options(workers, progress, cancel)
     base, xs, ys = _grid(x_name, x_values, y_name, y_values, fixed_name, fixed_value,
                          base_params)  # fmt: skip
     arrays = _compute(base, x_name, y_name, xs, ys, executor, workers, progress, cancel)
