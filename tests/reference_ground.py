@@ -89,7 +89,7 @@ def reference_on_ground(
     while t < duration:
         names, funcs = [], []
 
-        def add(name, fn, direction):
+        def add(name, fn, direction, names=names, funcs=funcs):
             fn.terminal, fn.direction = True, direction
             names.append(name)
             funcs.append(fn)

@@ -168,6 +168,7 @@ def test_bad_arguments_name_the_field(gait):
 
 def test_results_serialise(down):
     d = down.to_dict()
-    assert d["limit"] == down.limit and d["settled"]["recovery_steps"] == down.settled.recovery_steps
+    assert d["limit"] == down.limit
+    assert d["settled"]["recovery_steps"] == down.settled.recovery_steps
     assert isinstance(d["settled"]["eigenvalues"][0]["re"], float)
     assert len(d["scan"]) == len(down.scan)
