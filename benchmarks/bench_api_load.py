@@ -30,7 +30,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from server.encoding import dumps  # noqa: E402
+from server.api.encoding import dumps  # noqa: E402
 from walker_core import WalkerParams, simulate  # noqa: E402
 
 

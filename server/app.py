@@ -1,5 +1,6 @@
-"""The FastAPI application: one port for the REST API (`server.api`) and the dashboard
-(`server.dashboard`: static web UI and the relayed viser scene). No physics here.
+"""The FastAPI application: `create_app()` mounts the REST API (`server.api`) and the dashboard
+(`server.dashboard`: the page, its panels and the relayed viser scene) on one port. No physics
+here.
 
 Each part contributes `mount(app)` (routes) and `lifespan(app)` (an async context manager that
 owns its pools, background tasks and servers).

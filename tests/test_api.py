@@ -16,10 +16,11 @@ import pytest
 from asgi_lifespan import LifespanManager
 
 import walker_core
-from server import api, limits
+from server import api
+from server.api import limits
+from server.api.jobs import MapJobs, job_id
+from server.api.schemas import GaitsResponse, MapJob, SimulateResponse, StabilityMapRequest
 from server.app import create_app
-from server.jobs import MapJobs, job_id
-from server.schemas import GaitsResponse, MapJob, SimulateResponse, StabilityMapRequest
 from walker_core import StartState, WalkerParams, simulate
 
 pytestmark = pytest.mark.anyio

@@ -15,8 +15,8 @@ from schemathesis.specs.openapi.checks import (
 )
 
 from server import api
+from server.api.jobs import MapJobs
 from server.app import create_app
-from server.jobs import MapJobs
 
 MAX_EXAMPLES = 60
 CHECKS = [

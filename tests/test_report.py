@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 import walker_core
-from server import report as report_mod
 from server.cli import main
+from server.report import png as report_mod
 from walker_core import WalkerParams, simulate
 
 FIGURES = ("fig3", "fig4", "fig5", "fig6", "fig7", "fig8", "fig9")

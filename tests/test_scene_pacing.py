@@ -6,8 +6,8 @@ import contextlib
 
 import pytest
 
-import server.scene as scene
-from server.scene import FRAME_RATE, MIN_FRAME_RATE, Session
+import server.dashboard.scene as scene
+from server.dashboard.scene import FRAME_RATE, MIN_FRAME_RATE, Session
 from walker_core import WalkerParams, simulate
 
 

@@ -1,11 +1,11 @@
 """The viser 3D scene of the walker: one session per browser tab, animated by one thread.
 
 `SceneHost` owns one `viser.ViserServer` bound to 127.0.0.1 on a free port (reached by the
-browser only through `server.relay` on the app's own port) and one animator thread. A browser tab
-is a `Session`, keyed by a random id: its page opens `/api/dashboard/sessions/{id}` (control
-messages) and its viser client connects through `/viser/ws/{id}`; the relay forwards to viser's
-port under the path `/session/{id}`, which is how a viser client is matched to its session. Every
-scene node is added with `client.scene`, so a tab only ever sees its own walker.
+browser only through `server.dashboard.relay` on the app's own port) and one animator thread. A
+browser tab is a `Session`, keyed by a random id: its page opens `/api/dashboard/sessions/{id}`
+(control messages) and its viser client connects through `/viser/ws/{id}`; the relay forwards to
+viser's port under the path `/session/{id}`, which is how a viser client is matched to its
+session. Every scene node is added with `client.scene`, so a tab only ever sees its own walker.
 
 Scene coordinates: x forward, z up (the model's y), the walker in the plane y = 0. The world
 node is shifted by -x of the mass, so the view follows the walker while the user can still orbit.
@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import viser
 
-from .figures import LEG_COLOURS
+from ..figures import LEG_COLOURS
 
 FRAME_RATE = 60.0  # animation frames per second sent to each tab
 SPEEDS = (0.25, 0.5, 1.0, 2.0, 4.0)  # allowed playback speeds

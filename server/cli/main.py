@@ -1,5 +1,5 @@
-"""The `walker` command line. Each subcommand lives in its own module in `server.commands` and
-exposes `register(subparsers)`; this module only discovers and dispatches them.
+"""The `walker` command line. Each subcommand lives in its own module of `server.cli` and exposes
+`register(subparsers)`; this module only discovers and dispatches them.
 
 Bad arguments print a one-line error and exit with status 2.
 """
@@ -11,11 +11,9 @@ import importlib
 import pkgutil
 import sys
 
-from . import commands
+from ._common import CommandError
 
-
-class CommandError(Exception):
-    """A user error in a subcommand: printed as one line, exit status 2."""
+_NOT_COMMANDS = {"main", "__main__"}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -26,10 +24,11 @@ class _Parser(argparse.ArgumentParser):
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="walker", description="Spring-mass walker: simulate, analyse, serve.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
-        if info.name.startswith("_"):
+    package = __name__.rpartition(".")[0]
+    for info in sorted(pkgutil.iter_modules(sys.modules[package].__path__), key=lambda m: m.name):
+        if info.name.startswith("_") or info.name in _NOT_COMMANDS:
             continue
-        importlib.import_module(f"{commands.__name__}.{info.name}").register(sub)
+        importlib.import_module(f"{package}.{info.name}").register(sub)
     return parser
 
 
@@ -44,7 +43,3 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"walker {args.command}: interrupted", file=sys.stderr)
         return 130
-
-
-if __name__ == "__main__":
-    sys.exit(main())

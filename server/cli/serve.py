@@ -7,7 +7,7 @@ import os
 import shutil
 import tempfile
 
-from ..cli import CommandError
+from ._common import CommandError
 
 LOG_LEVELS = ("critical", "error", "warning", "info", "debug", "trace")
 
@@ -50,8 +50,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     import uvicorn
 
+    from ..api.jobs import SHARED_DIR_ENV
     from ..app import UVICORN_SETTINGS
-    from ..jobs import SHARED_DIR_ENV
 
     shared = None
     if args.workers > 1 and not os.environ.get(SHARED_DIR_ENV):

@@ -1,4 +1,5 @@
-"""Arguments shared by several subcommands (the model parameters) and small table printing."""
+"""What several subcommands share: `CommandError`, the model-parameter arguments and small table
+printing."""
 
 from __future__ import annotations
 
@@ -7,6 +8,10 @@ import argparse
 from walker_core import WalkerParams
 
 _DEFAULTS = WalkerParams()
+
+
+class CommandError(Exception):
+    """A user error in a subcommand: printed as one line, exit status 2."""
 
 
 def add_param_arguments(parser: argparse.ArgumentParser) -> None:

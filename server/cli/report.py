@@ -7,8 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-from ..cli import CommandError
-from ._common import add_param_arguments, params_from
+from ._common import CommandError, add_param_arguments, params_from
 
 
 def _map_size(text: str) -> int:

@@ -8,8 +8,7 @@ from pathlib import Path
 
 from walker_core import basin_of_attraction, find_gaits, gait_of, simulate
 
-from ..cli import CommandError
-from ._common import add_param_arguments, format_table, params_from
+from ._common import CommandError, add_param_arguments, format_table, params_from
 
 
 def register(sub: argparse._SubParsersAction) -> None:

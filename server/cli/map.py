@@ -19,8 +19,7 @@ import numpy as np
 
 from walker_core import CLASSIFICATIONS, MapCancelled, stability_map, stability_map_energy
 
-from ..cli import CommandError
-from ._common import add_param_arguments, params_from
+from ._common import CommandError, add_param_arguments, params_from
 
 FORMATS = (".html", ".png", ".csv", ".json", ".npz")
 

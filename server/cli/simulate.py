@@ -8,8 +8,7 @@ from pathlib import Path
 
 from walker_core import simulate
 
-from ..cli import CommandError
-from ._common import add_param_arguments, format_table, params_from
+from ._common import CommandError, add_param_arguments, format_table, params_from
 
 _UNITS = {
     "mean_speed": "m/s", "max_speed": "m/s", "steps": "", "mean_step_duration": "s",

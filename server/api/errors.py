@@ -16,6 +16,12 @@ from .encoding import ORJSONResponse, dumps
 from .limits import MAX_BODY_BYTES
 from .schemas import ALLOWED, ErrorResponse
 
+#: the 422 answer every validated route documents (400 / 413 / 415 from the request guard are
+#: added to every /api/ POST by `document_errors`)
+VALIDATION_ERRORS = {
+    422: {"model": ErrorResponse, "description": "A field is missing, malformed or out of range."},
+}
+
 _LEADING_FIELD = re.compile(r"^([a-z_][a-z0-9_.]*)(?=[ :])")
 
 

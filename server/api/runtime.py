@@ -1,0 +1,68 @@
+"""The API's per-app resources: the thread pool for simulations and gait searches, the caches and
+the stability-map jobs (`Runtime`), created lazily per app (`runtime(app)`) so that routes work
+in an app whose lifespan was not run; `lifespan(app)` warms them up and shuts them down.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import os
+from collections.abc import AsyncIterator, Callable
+from concurrent.futures import ThreadPoolExecutor
+from contextlib import asynccontextmanager
+from typing import Any, TypeVar
+
+from fastapi import FastAPI
+
+import walker_core
+from walker_core import Trajectory, WalkerParams, simulate
+
+from . import limits as L
+from .cache import LRUCache
+from .jobs import SHARED_DIR_ENV, MapJobs
+
+T = TypeVar("T")
+
+
+class Runtime:
+    """Per-app resources: worker threads, caches, map jobs."""
+
+    def __init__(self) -> None:
+        self.threads = ThreadPoolExecutor(L.SIMULATION_THREADS, thread_name_prefix="walker-sim")
+        self.simulations: LRUCache[Trajectory] = LRUCache(
+            L.CACHE_MAX_ENTRIES, L.CACHE_MAX_SAMPLES, lambda tr: len(tr.t)
+        )
+        self.gaits: LRUCache[bytes] = LRUCache(64, 64, lambda _: 1)  # encoded responses
+        self.maps = MapJobs(shared_dir=os.environ.get(SHARED_DIR_ENV) or None)
+
+    async def run(self, fn: Callable[..., T], *args: Any) -> T:
+        return await asyncio.get_running_loop().run_in_executor(self.threads, fn, *args)
+
+    def close(self) -> None:
+        self.maps.shutdown()
+        self.threads.shutdown(wait=True, cancel_futures=True)
+
+
+def runtime(app: FastAPI) -> Runtime:
+    rt = getattr(app.state, "walker_api", None)
+    if rt is None:
+        rt = app.state.walker_api = Runtime()
+    return rt
+
+
+def warm_up() -> None:
+    """Load the compiled kernels (numba's cache) before the first request needs them."""
+    simulate(WalkerParams(), 1.0, 0.01)
+    walker_core.find_gaits(WalkerParams())
+
+
+@asynccontextmanager
+async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+    rt = runtime(app)
+    await rt.run(warm_up)
+    rt.maps.warm()
+    try:
+        yield
+    finally:
+        app.state.walker_api = None
+        await asyncio.get_running_loop().run_in_executor(None, rt.close)

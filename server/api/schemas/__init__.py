@@ -1,0 +1,59 @@
+"""The REST API's contract: pydantic request and response models, one module per resource
+(`common`: parameters, start, errors, defaults; `simulate`; `gaits`; `maps`), with bounds, units,
+descriptions and examples on every field. Validation errors and the OpenAPI document both come
+from here; the routes in `server.api` only translate these to `walker_core` calls and back.
+"""
+
+from .common import (
+    ALLOWED,
+    STRICT,
+    DefaultsResponse,
+    ErrorResponse,
+    FieldError,
+    FieldInfo,
+    HealthResponse,
+    ParamsIn,
+    ParamsOut,
+    StartIn,
+    StartOut,
+)
+from .gaits import Complex, ConvergenceOut, GaitOut, GaitsRequest, GaitsResponse
+from .maps import GridAxis, MapJob, StabilityMapRequest
+from .simulate import (
+    EnergyOut,
+    EventOut,
+    LegOut,
+    MetricsOut,
+    SimulateRequest,
+    SimulateResponse,
+    sample_count,
+)
+
+__all__ = [
+    "ALLOWED",
+    "STRICT",
+    "Complex",
+    "ConvergenceOut",
+    "DefaultsResponse",
+    "EnergyOut",
+    "ErrorResponse",
+    "EventOut",
+    "FieldError",
+    "FieldInfo",
+    "GaitOut",
+    "GaitsRequest",
+    "GaitsResponse",
+    "GridAxis",
+    "HealthResponse",
+    "LegOut",
+    "MapJob",
+    "MetricsOut",
+    "ParamsIn",
+    "ParamsOut",
+    "SimulateRequest",
+    "SimulateResponse",
+    "StabilityMapRequest",
+    "StartIn",
+    "StartOut",
+    "sample_count",
+]

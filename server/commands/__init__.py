@@ -1,1 +1,0 @@
-"""Subcommands of `walker`; every public module here defines `register(subparsers)`."""

@@ -1,0 +1,56 @@
+"""The page and what it loads: `GET /` (`webui/index.html`), `/ui/...` (its CSS and ES modules),
+`/vendor/plotly.min.js` (from the installed plotly package), `/viser/` (viser's prebuilt client)
+and the websocket `/viser/ws/{session}`, relayed to the private viser port.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import viser
+from fastapi import FastAPI, Request, WebSocket
+from fastapi.responses import FileResponse, RedirectResponse
+from fastapi.staticfiles import StaticFiles
+
+from . import relay
+from .sessions import SESSION_ID
+
+WEBUI_DIR = (Path(__file__).parent.parent / "webui").resolve()  # server/webui -> ../webui
+PLOTLY_JS = Path(__import__("plotly").__file__).parent / "package_data" / "plotly.min.js"
+VISER_CLIENT = Path(viser.__file__).parent / "client" / "build" / "index.html"
+
+
+def mount(app: FastAPI) -> None:
+    """Add the page, its static files and the viser client and relay to app."""
+
+    @app.get("/", include_in_schema=False)
+    async def page() -> FileResponse:
+        return FileResponse(WEBUI_DIR / "index.html", headers={"Cache-Control": "no-cache"})
+
+    @app.get("/vendor/plotly.min.js", include_in_schema=False)
+    async def plotly_js() -> FileResponse:
+        return FileResponse(
+            PLOTLY_JS,
+            media_type="text/javascript",
+            headers={"Cache-Control": "public, max-age=86400"},
+        )
+
+    @app.get("/viser", include_in_schema=False)
+    async def viser_redirect(request: Request) -> RedirectResponse:
+        query = request.url.query
+        return RedirectResponse("/viser/" + (f"?{query}" if query else ""))
+
+    @app.get("/viser/", include_in_schema=False)
+    async def viser_client() -> FileResponse:
+        return FileResponse(VISER_CLIENT, headers={"Cache-Control": "public, max-age=3600"})
+
+    @app.websocket("/viser/ws/{sid}")
+    async def viser_ws(websocket: WebSocket, sid: str) -> None:
+        host = getattr(websocket.app.state, "scene_host", None)
+        if host is None or not SESSION_ID.match(sid):
+            await websocket.close(code=1008, reason="unknown session or no scene server")
+            return
+        url = f"ws://127.0.0.1:{host.port}/session/{sid}"
+        await relay.relay(websocket, url, websocket.app.state.relay_stats)
+
+    app.mount("/ui", StaticFiles(directory=WEBUI_DIR), name="ui")
