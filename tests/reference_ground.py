@@ -134,7 +134,7 @@ def reference_on_ground(
                 break
         elif kind == "tip_edge":
             top = heights[tip_seg + 1]
-            if top > heights[tip_seg] and s[1] - y_td < top:
+            if top > heights[tip_seg] and heights[tip_seg] <= s[1] - y_td < top:
                 run.status = "tripped"
                 break
             tip_seg += 1

@@ -54,7 +54,7 @@ STATUS_REVERSED = 2
 STATUS_SECTION_REACHED = 3
 STATUS_EVENT_LIMIT = 4
 STATUS_INTEGRATION_FAILED = 5
-STATUS_TRIPPED = 6  # the swinging leg's tip met the riser of a step up below its top
+STATUS_TRIPPED = 6  # the swinging tip (not below the ground) met the riser of a step up
 
 # rows of a packed ground profile, and the state of the ground under the tip and the mass (gs)
 GROUND_EDGE, GROUND_HEIGHT, GROUND_LOWEST_AHEAD = 0, 1, 2
@@ -393,8 +393,10 @@ def run(
         elif found == EVENT_TIP_EDGE:
             new = tip_seg + 1
             top = ground[GROUND_HEIGHT, new]
-            if top > gs[GS_TIP_HEIGHT] and s[1] - par[TOUCHDOWN_HEIGHT] < top:
-                status = STATUS_TRIPPED  # the tip meets the riser of a step up below its top
+            tip_y = s[1] - par[TOUCHDOWN_HEIGHT]
+            if top > gs[GS_TIP_HEIGHT] and gs[GS_TIP_HEIGHT] <= tip_y < top:
+                # the tip, not below the ground it was over, meets the riser below its top
+                status = STATUS_TRIPPED
                 terminal = True
             else:
                 tip_seg = new

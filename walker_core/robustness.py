@@ -60,6 +60,7 @@ PUSH_SCAN = (0.0, 0.002, 0.004, 0.006, 0.008, 0.01, 0.0125, 0.015, 0.02, 0.025, 
 PUSH_DIRECTIONS = ("forward", "backward", "up", "down")
 MAX_SCAN = 200  # values per scan
 MAX_SURVIVAL_TIME = 3600.0  # s
+ROUGH_BLOCK_WIDTH = 0.1  # default block width of rough ground, in units of l0
 MAX_VLO = 4096  # VLO states kept per run (for the settled gait)
 SETTLE_EXTENSIONS = 9  # more survival times a run may be continued to see where it settles
 SETTLED_CHANGE = 1e-9  # m, m/s: VLO change per step below which a run has settled
@@ -553,12 +554,13 @@ def rough_ground_survival(
     cancel: Any = None,
 ) -> RoughGroundSurvival:
     """Survival over `n_grounds` rough grounds (seeds first_seed, first_seed + 1, ...) of
-    standard deviation `roughness` (m) and blocks of `block_width` (m, default half the gait's
-    step length), in parallel (the executor / workers / progress / cancel of `stability_map`;
-    `workers=1` runs in this process)."""
+    standard deviation `roughness` (m) and blocks of `block_width` (m, default 0.1 l0; not a
+    fraction of the step length, whose edges would sit exactly where the feet land), in
+    parallel (the executor / workers / progress / cancel of `stability_map`; `workers=1` runs
+    in this process)."""
     _gait_state(params, gait)
     roughness = check_range("roughness", roughness, 0.0, 0.1 * params.rest_length, "m")
-    width = 0.5 * gait.step_length if block_width is None else block_width
+    width = ROUGH_BLOCK_WIDTH * params.rest_length if block_width is None else block_width
     width = check_range("block_width", width, 1e-3 * params.rest_length,
                         10.0 * params.rest_length, "m")  # fmt: skip
     if (

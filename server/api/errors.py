@@ -16,6 +16,8 @@ from .encoding import ORJSONResponse, dumps
 from .limits import MAX_BODY_BYTES
 from .schemas import ALLOWED, ErrorResponse
 
+GROUND_KINDS = ("flat", "steps", "rough")
+
 #: the 422 answer every validated route documents (400 / 413 / 415 from the request guard are
 #: added to every /api/ POST by `document_errors`)
 VALIDATION_ERRORS = {
@@ -31,6 +33,8 @@ def error_body(detail: str, errors: list[dict[str, str]] | None = None) -> dict[
 
 def _field_error(err: dict[str, Any]) -> dict[str, str]:
     loc = [str(p) for p in err.get("loc", ()) if p not in ("body", "query", "path")]
+    if len(loc) > 1 and loc[0] == "ground" and loc[1] in GROUND_KINDS:
+        del loc[1]  # the union's tag: ground.steps.0.height -> ground.steps.0.height, not twice
     kind = err.get("type", "value_error")
     msg = str(err.get("msg", "invalid value"))
     if kind == "json_invalid":

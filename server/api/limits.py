@@ -29,6 +29,17 @@ MAX_ABS_POSITION = 1e6  # m (start x, foot positions)
 MAX_START_HEIGHT = 1_000.0  # m
 MAX_ABS_SPEED = 1_000.0  # m/s (start dy)
 
+# ----- ground profiles -----
+MAX_GROUND_STEPS = 1_000  # steps in one profile
+MAX_GROUND_BLOCKS = 100_000  # blocks of one rough ground
+MAX_GROUND_HEIGHT = 100.0  # m, |height| of any part of the ground
+MAX_ROUGHNESS = 1.0  # m, standard deviation of rough ground
+
+# ----- robustness -----
+MAX_ROUGH_GROUNDS = 200  # rough grounds per POST /api/robustness
+MAX_ROUGHNESS_EXPERIMENT = 0.05  # m, roughness of its rough-ground experiment
+ROBUSTNESS_CACHE_ENTRIES = 64  # answers of POST /api/robustness kept
+
 # ----- gaits -----
 MAX_CONVERGENCE_DURATION = 300.0  # s of the default-start run checked for convergence
 

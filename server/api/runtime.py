@@ -33,6 +33,9 @@ class Runtime:
             L.CACHE_MAX_ENTRIES, L.CACHE_MAX_SAMPLES, lambda tr: len(tr.t)
         )
         self.gaits: LRUCache[bytes] = LRUCache(64, 64, lambda _: 1)  # encoded responses
+        self.robustness: LRUCache[bytes] = LRUCache(
+            L.ROBUSTNESS_CACHE_ENTRIES, L.ROBUSTNESS_CACHE_ENTRIES, lambda _: 1
+        )
         self.maps = MapJobs(shared_dir=os.environ.get(SHARED_DIR_ENV) or None)
 
     async def run(self, fn: Callable[..., T], *args: Any) -> T:

@@ -20,7 +20,9 @@ router = APIRouter(prefix="/api", default_response_class=ORJSONResponse)
 def run_simulation(req: SimulateRequest) -> Trajectory:
     """The walker_core call behind POST /api/simulate (ValueError -> 422)."""
     start = StartState(**req.start.model_dump()) if req.start is not None else None
-    return simulate(WalkerParams(**req.params_dict()), req.duration, req.sample_dt, start)
+    ground = req.ground.to_ground() if req.ground is not None else None
+    return simulate(WalkerParams(**req.params_dict()), req.duration, req.sample_dt, start,
+                    ground=ground)  # fmt: skip
 
 
 def _cached_simulation(rt: Runtime, req: SimulateRequest) -> Trajectory:

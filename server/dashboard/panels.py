@@ -16,11 +16,12 @@ from fastapi import FastAPI, HTTPException, Query, Request
 from fastapi.responses import Response
 from starlette.concurrency import run_in_threadpool
 
-from walker_core import StartState, WalkerParams, find_gaits, gait_of, simulate
+from walker_core import WalkerParams, find_gaits, gait_of
 
 from .. import figures
 from ..api.encoding import ORJSONResponse
 from ..api.schemas import SimulateRequest
+from ..api.simulate import run_simulation
 from . import scene
 from .sessions import _check_sid
 
@@ -57,15 +58,7 @@ def _summary(traj) -> dict:
 
 
 def _simulate(req: SimulateRequest):
-    start = None
-    if req.start is not None:
-        start = StartState(**req.start.model_dump())
-    return simulate(
-        WalkerParams(**req.params_dict()),
-        duration=req.duration,
-        sample_dt=req.sample_dt,
-        start=start,
-    )
+    return run_simulation(req)  # the same call as POST /api/simulate (ground included)
 
 
 def _figures_answer(req: SimulateRequest, host: scene.SceneHost | None, sid, seq) -> bytes:

@@ -18,6 +18,7 @@ from .common import (
     StartOut,
 )
 from .gaits import Complex, ConvergenceOut, GaitOut, GaitsRequest, GaitsResponse
+from .ground import FlatGroundIn, GroundIn, RoughGroundIn, StepGroundIn, StepIn
 from .maps import GridAxis, MapJob, StabilityMapRequest
 from .simulate import (
     EnergyOut,
@@ -44,6 +45,11 @@ __all__ = [
     "GaitsRequest",
     "GaitsResponse",
     "GridAxis",
+    "FlatGroundIn",
+    "GroundIn",
+    "RoughGroundIn",
+    "StepGroundIn",
+    "StepIn",
     "HealthResponse",
     "LegOut",
     "MapJob",

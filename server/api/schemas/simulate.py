@@ -9,6 +9,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from .. import limits as L
 from .common import ALLOWED, ParamsIn, ParamsOut, StartIn, StartOut
+from .ground import GroundIn
 
 
 class SimulateRequest(ParamsIn):
@@ -26,6 +27,10 @@ class SimulateRequest(ParamsIn):
     start: StartIn | None = Field(
         None, description="Initial state; null or absent: the assignment's start."
     )
+    ground: GroundIn | None = Field(
+        None, description="The ground under the walker: {'kind': 'flat' | 'steps' | 'rough', "
+        "...}; null or absent: flat at height 0. Heights in m (y is measured from height 0)."
+    )  # fmt: skip
 
     model_config = ConfigDict(
         extra="forbid",
@@ -72,6 +77,8 @@ class LegOut(BaseModel):
     force: list[float] = Field(description="N, k (l0 - l), > 0 pushes the mass")
     force_x: list[float] = Field(description="N, on the mass")
     force_y: list[float] = Field(description="N, on the mass")
+    foot_y: list[float | None] = Field(description="m, the foot's (ground's) height; null while "
+                                       "the leg swings.")  # fmt: skip
 
 
 class EnergyOut(BaseModel):
@@ -86,6 +93,7 @@ class EventOut(BaseModel):
     kind: Literal["touchdown", "takeoff"]
     leg: int
     foot_x: float
+    foot_y: float = Field(description="m, the height of the ground under the foot.")
 
 
 class MetricsOut(BaseModel):
@@ -105,10 +113,11 @@ class MetricsOut(BaseModel):
 class SimulateResponse(BaseModel):
     """A trajectory: every array has one value per sample time in `t` (s)."""
 
-    status: Literal["completed", "fell", "reversed", "event_limit", "integration_failed"]
+    status: Literal["completed", "fell", "reversed", "tripped", "event_limit", "integration_failed"]
     gait: Literal["walking", "running", "mixed", "none"]
     params: ParamsOut
     start: StartOut
+    ground: dict = Field(description="The ground profile (walker_core.ground to_dict()).")
     duration: float
     sample_dt: float
     t: list[float]
