@@ -25,6 +25,7 @@ from .robustness import (
     push_limits,
     rough_ground_survival,
 )
+from .robustness_map import RobustnessMap, robustness_map
 from .simulate import simulate
 from .stability_map import (
     CLASSIFICATIONS,
@@ -94,4 +95,6 @@ __all__ = [
     "max_step_up",
     "push_limits",
     "rough_ground_survival",
+    "RobustnessMap",
+    "robustness_map",
 ]

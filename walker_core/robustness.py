@@ -319,8 +319,10 @@ def _scan_values(name: str, scan: Sequence[float] | None, default: Sequence[floa
 
 def _limit(kind: str, unit: str, run_at: Callable[[float], _Raw], scan: list[float],
            resolution: float, survival_time: float,
-           settle: Callable[[_Raw], SettledGait | None] | None) -> LimitResult:  # fmt: skip
-    """Scan, then bisect between the last surviving and the first failing scan value."""
+           settle: Callable[[_Raw], SettledGait | None] | None,
+           full_scan: bool = True) -> LimitResult:  # fmt: skip
+    """Scan, then bisect between the last surviving and the first failing scan value (the scan
+    goes on past the first failure unless `full_scan` is False)."""
     outcomes: list[RunOutcome] = []
     runs = 0
     best: _Raw | None = None
@@ -334,6 +336,8 @@ def _limit(kind: str, unit: str, run_at: Callable[[float], _Raw], scan: list[flo
                 best = raw
         elif first_fail is None:
             first_fail = i
+            if not full_scan:
+                break
     again = math.nan
     if first_fail is not None:
         later = [o.size for o in outcomes[first_fail + 1 :] if o.survived]
@@ -419,11 +423,14 @@ def max_step(
     resolution: float = STEP_RESOLUTION,
     scan: Sequence[float] | None = None,
     identify_gait: bool = True,
+    full_scan: bool = True,
 ) -> LimitResult:
     """The largest step down (direction "down") or up ("up") the gait survives, m.
 
     scan: the step heights tried first (m, from 0, increasing; default `STEP_SCAN` x l0).
     identify_gait: also find the gait settled on at the limit and the steps to recover.
+    full_scan: go on scanning past the first failure (to see whether a larger step survives
+    again); False stops there (what the robustness map does).
     """
     if direction not in ("down", "up"):
         raise ValueError(f"direction = {direction!r} is not known: use 'down' or 'up'")
@@ -445,7 +452,7 @@ def max_step(
         return _settle(params, par, ground, raw, sign * h, survival_time, cap)
 
     return _limit(f"step_{direction}", "m", run_at, values, resolution, survival_time,
-                  settle if identify_gait else None)  # fmt: skip
+                  settle if identify_gait else None, full_scan)  # fmt: skip
 
 
 def max_step_down(params: WalkerParams, gait: PeriodicGait | GaitRow, **options) -> LimitResult:
