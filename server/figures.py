@@ -485,3 +485,35 @@ def stability_map_figure(stability_map, marker: Sequence[float] | None = None) -
         meta={"stable_cells": int(np.isfinite(stable).sum()), "cells": int(rho.size)},
     )
     return {"data": data, "layout": layout}
+
+
+def robustness_map_figure(robustness_map, marker: Sequence[float] | None = None) -> dict:
+    """Heat map of the largest survivable step down (mm) of the most stable gait over (touchdown
+    angle, stiffness); cells without a stable gait are empty."""
+    m = robustness_map
+    x, x_label, _ = _map_axis(m, "x")
+    y, y_label, _ = _map_axis(m, "y")
+    step_mm = np.asarray(m.max_step_down, dtype=float) * 1000.0
+    rho = np.asarray(m.spectral_radius, dtype=float)
+    data = [
+        {
+            "type": "heatmap", "x": x, "y": y, "z": step_mm, "zmin": 0.0,
+            "colorscale": "Viridis", "name": "max step down",
+            "colorbar": {"title": {"text": "max step down (mm)"}, "len": 0.9},
+            "customdata": rho,
+            "hovertemplate": f"{x_label} %{{x}}<br>{y_label} %{{y}}<br>step down %{{z:.2f}} mm"
+            "<br>rho %{customdata:.3f}<extra></extra>",
+        },
+    ]  # fmt: skip
+    if marker is not None:
+        data.append({"type": "scatter", "mode": "markers", "x": [float(marker[0])],
+                     "y": [float(marker[1])], "name": "current parameters",
+                     "marker": {"symbol": "star", "size": 16, "color": "#d62728",
+                                "line": {"width": 1.5, "color": "white"}}})  # fmt: skip
+    title = (f"Robustness map: largest step down survived by the most stable gait at "
+             f"E = {float(m.energy):g} J (60 s of walking)")  # fmt: skip
+    layout = _base_layout(
+        title, xaxis=_axis(x_label), yaxis=_axis(y_label), showlegend=False,
+        meta={"cells_with_stable_gait": int(np.isfinite(step_mm).sum()), "cells": int(rho.size)},
+    )  # fmt: skip
+    return {"data": data, "layout": layout}

@@ -17,7 +17,14 @@ from pathlib import Path
 
 import numpy as np
 
-from walker_core import CLASSIFICATIONS, MapCancelled, stability_map, stability_map_energy
+from walker_core import (
+    CLASSIFICATIONS,
+    MapCancelled,
+    RobustnessMap,
+    robustness_map,
+    stability_map,
+    stability_map_energy,
+)
 
 from ._common import CommandError, add_param_arguments, params_from
 
@@ -45,6 +52,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, required=True, metavar="PATH",
                    help="output file: " + ", ".join(FORMATS))  # fmt: skip
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--robustness", action="store_true",
+                   help="map instead the largest step down (m) the most stable gait survives "
+                   "(60 s of walking; NaN without a stable gait), over --angles x --stiffnesses "
+                   "at --energy")  # fmt: skip
     p.set_defaults(run=run)
 
 
@@ -111,7 +122,14 @@ def run(args: argparse.Namespace) -> int:
     if in_main:
         signal.signal(signal.SIGINT, lambda *_: cancel.set())
     try:
-        if args.energies is not None:
+        if args.robustness:
+            if args.energies is not None:
+                raise CommandError("--robustness: maps (angle, stiffness) at --energy; "
+                                   "--energies is not supported")  # fmt: skip
+            stiffnesses = parse_range("--stiffnesses", args.stiffnesses or "5000:30000:41")
+            result = robustness_map(base.energy, angles, stiffnesses, base_params=base,
+                                    workers=args.workers, progress=bar, cancel=cancel)  # fmt: skip
+        elif args.energies is not None:
             stiffness = base.stiffness if args.fixed_stiffness is None else args.fixed_stiffness
             result = stability_map_energy(
                 stiffness, angles, parse_range("--energies", args.energies), base_params=base,
@@ -135,6 +153,13 @@ def run(args: argparse.Namespace) -> int:
         write(result, args.out)
     except OSError as exc:
         raise CommandError(f"--out: cannot write {args.out}: {exc.strerror}") from exc
+    if isinstance(result, RobustnessMap):
+        h = result.max_step_down
+        ok = np.isfinite(h)
+        best = f", largest {1000 * np.nanmax(h):.2f} mm" if ok.any() else ""
+        print(f"{result.shape[0]} x {result.shape[1]} cells: {int(ok.sum())} with a stable gait"
+              f"{best}; wrote {args.out}")  # fmt: skip
+        return 0
     counts = np.bincount(result.classification.ravel(), minlength=len(CLASSIFICATIONS))
     summary = ", ".join(f"{name} {n}" for name, n in zip(CLASSIFICATIONS, counts, strict=True))
     print(f"{result.shape[0]} x {result.shape[1]} cells: {summary}; wrote {args.out}")
@@ -145,6 +170,8 @@ def write(result, path: Path) -> None:
     suffix = path.suffix.lower()
     if suffix == ".html":
         write_html(result, path)
+    elif suffix == ".png" and isinstance(result, RobustnessMap):
+        write_robustness_png(result, path)
     elif suffix == ".png":
         write_png(result, path)
     else:
@@ -163,11 +190,43 @@ def write_html(result, path: Path) -> None:
     """Self-contained Plotly HTML (plotly.js inlined, no network needed)."""
     import plotly.graph_objects as go
 
-    from ..figures import stability_map_figure
+    from ..figures import robustness_map_figure, stability_map_figure
 
-    fig = go.Figure(stability_map_figure(result))
-    fig.update_layout(title={"text": _title(result)}, width=900, height=650)
+    if isinstance(result, RobustnessMap):
+        fig = go.Figure(robustness_map_figure(result))
+        fig.update_layout(width=900, height=650)
+    else:
+        fig = go.Figure(stability_map_figure(result))
+        fig.update_layout(title={"text": _title(result)}, width=900, height=650)
     fig.write_html(str(path), include_plotlyjs=True, full_html=True)
+
+
+def write_robustness_png(result: RobustnessMap, path: Path) -> None:
+    """Heat map of the largest survivable step down (mm), the spectral radius's contours over it
+    (0.8, 0.9, 1), cells without a stable gait grey."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    x = result.x_values
+    y = result.y_values * 1e-3
+    fig, ax = plt.subplots(figsize=(7.5, 5.5), dpi=130)
+    ax.set_facecolor("#d9d9d9")
+    mesh = ax.pcolormesh(x, y, result.max_step_down * 1000.0, shading="nearest", cmap="magma")
+    fig.colorbar(mesh, ax=ax, label="largest step down survived (mm)")
+    rho = np.asarray(result.spectral_radius, dtype=float)
+    if np.isfinite(rho).sum() > 3 and len(x) > 1 and len(y) > 1:
+        cs = ax.contour(x, y, np.nan_to_num(rho, nan=3.0), levels=[0.8, 0.9, 1.0],
+                        colors=["#9ecae1", "#4292c6", "#d62728"], linewidths=1.0)  # fmt: skip
+        ax.clabel(cs, fmt="rho %.1f", fontsize=6)
+    ax.set_xlabel("touchdown angle (deg)")
+    ax.set_ylabel("stiffness (kN/m)")
+    ax.set_title(f"Largest step down survived (60 s) by the most stable gait, E = "
+                 f"{result.energy:g} J; grey: no stable gait", fontsize=9)  # fmt: skip
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
 
 
 def write_png(result, path: Path) -> None:
