@@ -160,6 +160,31 @@ def build_figures(traj, gaits=None, convergence=None, max_points: int | None = N
     return figs
 
 
+GROUND_COLOUR = "#8c564b"
+
+
+def _ground_traces(traj) -> list[dict]:
+    """The ground profile under the path (uneven ground only: flat ground draws nothing, as in
+    the assignment's Figure 3), with a marker at every foot placed on it."""
+    ground = getattr(traj, "ground", None)
+    if ground is None or (ground.is_flat and ground.height_at(0.0) == 0.0) or len(traj.x) == 0:
+        return []
+    x0, x1 = float(traj.x[0]), float(traj.x[-1]) + traj.params.touchdown_reach
+    xs, ys = [], []
+    for a, b, h in ground.segments(x0 - 0.1 * traj.params.rest_length, x1):
+        xs += [a, b]
+        ys += [h, h]
+    feet = [e for e in _touchdowns(traj)]
+    return [
+        _line(np.array(xs), np.array(ys), "ground", GROUND_COLOUR, width=2.0, xaxis="x",
+              yaxis="y", legendgroup="ground"),
+        {"type": "scatter", "mode": "markers", "xaxis": "x", "yaxis": "y",
+         "x": np.array([e.foot_x for e in feet]), "y": np.array([e.foot_y for e in feet]),
+         "name": "feet", "showlegend": False,
+         "marker": {"color": GROUND_COLOUR, "size": 5, "symbol": "square"}},
+    ]  # fmt: skip
+
+
 def _fig3(traj, s, t, legs, note: str) -> dict:
     data = [
         _line(
@@ -173,6 +198,7 @@ def _fig3(traj, s, t, legs, note: str) -> dict:
             customdata=t,
         )
     ]
+    data += _ground_traces(traj)
     for leg in legs:
         colour = LEG_COLOURS[leg.leg]
         tds = [e for e in _touchdowns(traj) if e.leg == leg.leg]

@@ -55,6 +55,42 @@ _COIL_COS = COIL_RADIUS * np.cos(2.0 * np.pi * COIL_TURNS * _COIL_S)
 _COIL_SIN = COIL_RADIUS * np.sin(2.0 * np.pi * COIL_TURNS * _COIL_S)
 
 
+TERRAIN_RGB = (181, 157, 128)
+TERRAIN_DEPTH = 0.05  # m, how far each block of uneven ground reaches below the lowest part
+MAX_TERRAIN_BLOCKS = 4_000  # blocks drawn (the ground from -5 m to past the end of the run)
+
+
+def add_terrain(scene, traj, x_from: float, x_to: float) -> float:
+    """Uneven ground as one mesh of blocks (each piece of ground a box down to below the lowest
+    one); nothing for flat ground at height 0. Returns the height for the grid (0, or just
+    below the lowest block)."""
+    ground = getattr(traj, "ground", None)
+    if ground is None or (ground.is_flat and ground.height_at(0.0) == 0.0):
+        return 0.0
+    pieces = ground.segments(x_from, x_to)[:MAX_TERRAIN_BLOCKS]
+    bottom = min(h for _, _, h in pieces) - TERRAIN_DEPTH
+    corners = np.array(
+        [[0, -1, 0], [1, -1, 0], [1, 1, 0], [0, 1, 0], [0, -1, 1], [1, -1, 1], [1, 1, 1],
+         [0, 1, 1]], dtype=np.float32,
+    )  # fmt: skip
+    box_faces = np.array(
+        [[0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7], [0, 1, 5], [0, 5, 4], [1, 2, 6], [1, 6, 5],
+         [2, 3, 7], [2, 7, 6], [3, 0, 4], [3, 4, 7]]
+    )  # fmt: skip
+    vertices = np.empty((8 * len(pieces), 3), np.float32)
+    faces = np.empty((12 * len(pieces), 3), np.int32)
+    for q, (a, b, h) in enumerate(pieces):
+        v = corners.copy()
+        v[:, 0] = a + v[:, 0] * (b - a)
+        v[:, 1] *= 1.5
+        v[:, 2] = bottom + v[:, 2] * (h - bottom)
+        vertices[8 * q : 8 * q + 8] = v
+        faces[12 * q : 12 * q + 12] = box_faces + 8 * q
+    scene.add_mesh_simple("/world/terrain", vertices, faces, color=TERRAIN_RGB,
+                          flat_shading=True, cast_shadow=False, receive_shadow=False)  # fmt: skip
+    return bottom - 0.001
+
+
 def coil_segments(foot: np.ndarray, mass: np.ndarray, rest_length: float) -> np.ndarray:
     """A coil spring from foot to mass as (N, 2, 3) float32 line segments.
 
@@ -112,12 +148,13 @@ class WalkerDrawing:
         x_max = float(np.nanmax(traj.x)) if len(traj.x) else 1.0
         self.world = scene.add_frame("/world", show_axes=False)
         width = max(20.0, math.ceil(x_max + 12.0))
+        lowest = add_terrain(scene, traj, -5.0, width - 5.0)
         scene.add_grid(
             "/world/ground",
             width=width,
             height=6.0,
             plane="xy",
-            position=(width / 2.0 - 5.0, 0.0, 0.0),
+            position=(width / 2.0 - 5.0, 0.0, lowest),
             cell_size=0.25,
             section_size=1.0,
             plane_color=(245, 245, 240),
@@ -190,7 +227,7 @@ class WalkerDrawing:
         self.mass.position = mass
         for leg in tr.legs:
             if leg.in_contact[i]:
-                foot = np.array([leg.foot_x[i], 0.0, 0.0])
+                foot = np.array([leg.foot_x[i], 0.0, leg.foot_y[i]])
                 self.feet[leg.leg].position = foot
                 self._set_visible(self.feet[leg.leg], True)
             else:
@@ -230,7 +267,7 @@ class WalkerDrawing:
         ):
             events = [e for e in recent if e.kind == kind]
             if events:
-                marker.position = (events[-1].foot_x, 0.0, 0.03)
+                marker.position = (events[-1].foot_x, 0.0, events[-1].foot_y + 0.03)
             self._set_visible(marker, bool(events))
 
 
