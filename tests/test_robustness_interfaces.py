@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+import anyio
 import httpx
 import numpy as np
 import pytest
@@ -172,3 +173,26 @@ def test_smaller_radius_can_survive_less():
                        workers=1)  # fmt: skip
     (a1, k1, r1, h1), (a2, k2, r2, h2) = smaller_radius_survives_less(m)
     assert r1 < r2 and h1 < h2
+
+
+@pytest.mark.anyio
+async def test_robustness_map_job(client):
+    body = {"kind": "robustness", "energy": 816.0,
+            "touchdown_angles": {"start": 64.0, "stop": 66.0, "num": 2},
+            "stiffnesses": {"start": 8000.0, "stop": 11000.0, "num": 2}}  # fmt: skip
+    r = await client.post("/api/stability-maps", json=body)
+    assert r.status_code in (200, 202)
+    job = r.json()
+    for _ in range(600):
+        if job["status"] not in ("queued", "running"):
+            break
+        await anyio.sleep(0.2)
+        job = (await client.get(f"/api/stability-maps/{job['id']}")).json()
+    assert job["status"] == "finished", job
+    direct = robustness_map(816.0, [64.0, 66.0], [8000.0, 11000.0], workers=1)
+    assert job["result"]["max_step_down"] == direct.to_dict()["max_step_down"]
+    too_big = {**body, "stiffnesses": {"start": 5000.0, "stop": 30000.0, "num": 150}}
+    r = await client.post("/api/stability-maps", json=too_big)
+    assert r.status_code == 422 and "num <= 100" in r.json()["detail"]
+    r = await client.post("/api/stability-maps", json={**body, "energies": body["stiffnesses"]})
+    assert r.status_code == 422

@@ -105,12 +105,18 @@ class Job:
 
 
 def run_map(request: StabilityMapRequest, executor: Executor, progress, cancel) -> dict[str, Any]:
-    """Compute one map with walker_core; returns `StabilityMap.to_dict()`."""
+    """Compute one map with walker_core; returns `StabilityMap.to_dict()` (or, for kind
+    'robustness', `RobustnessMap.to_dict()`)."""
     import walker_core
 
     base = walker_core.WalkerParams(**request.base_params())
     angles = request.touchdown_angles.values()
-    if request.kind == "angle_stiffness":
+    if request.kind == "robustness":
+        result = walker_core.robustness_map(
+            request.energy, angles, request.stiffnesses.values(), base_params=base,
+            executor=executor, progress=progress, cancel=cancel,
+        )  # fmt: skip
+    elif request.kind == "angle_stiffness":
         result = walker_core.stability_map(
             request.energy, angles, request.stiffnesses.values(), base_params=base,
             executor=executor, progress=progress, cancel=cancel,
@@ -202,8 +208,8 @@ class MapJobs:
                     f"{self.max_active} at once: wait for one to finish or DELETE one"
                 )
             total = request.touchdown_angles.num * (
-                request.stiffnesses.num if request.kind == "angle_stiffness"
-                else request.energies.num
+                request.energies.num if request.kind == "angle_energy"
+                else request.stiffnesses.num
             )  # fmt: skip
             marker = self._path(jid, ".cancel")
             if marker is not None:

@@ -45,6 +45,7 @@ MAX_CONVERGENCE_DURATION = 300.0  # s of the default-start run checked for conve
 
 # ----- stability maps -----
 MAX_MAP_AXIS = 200  # cells along each axis: at most 200 x 200 = 40,000 cells
+MAX_ROBUSTNESS_MAP_AXIS = 100  # cells along each axis of a robustness map (kind 'robustness')
 MAX_MAP_JOBS = 2  # map jobs queued or running at once; more get 429
 MAX_FINISHED_MAPS = 32  # finished maps kept for reuse (least recently used dropped)
 MAP_WORKERS = max(1, os.cpu_count() or 1)  # processes computing map cells

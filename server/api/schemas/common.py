@@ -39,7 +39,7 @@ ALLOWED: dict[str, str] = {
     "start": "a number (first cell)",
     "stop": "a number (last cell)",
     "num": f"1 <= num <= {L.MAX_MAP_AXIS}",
-    "kind": "'angle_stiffness' or 'angle_energy'",
+    "kind": "'angle_stiffness', 'angle_energy' or 'robustness'",
 }
 
 

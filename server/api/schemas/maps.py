@@ -32,7 +32,10 @@ class GridAxis(BaseModel):
 class StabilityMapRequest(BaseModel):
     """POST /api/stability-maps. kind 'angle_stiffness' (default): a touchdown_angles x
     stiffnesses grid at one `energy`; kind 'angle_energy': touchdown_angles x energies at one
-    `stiffness`. Each axis value must lie in that field's accepted range."""
+    `stiffness`; kind 'robustness': the robustness map (largest step down survived by the most
+    stable gait, `walker_core.robustness_map`) over touchdown_angles x stiffnesses at one
+    `energy`, each axis at most 100 cells. Each axis value must lie in that field's accepted
+    range."""
 
     model_config = ConfigDict(
         extra="forbid",
@@ -48,7 +51,7 @@ class StabilityMapRequest(BaseModel):
         },
     )
 
-    kind: Literal["angle_stiffness", "angle_energy"] = "angle_stiffness"
+    kind: Literal["angle_stiffness", "angle_energy", "robustness"] = "angle_stiffness"
     touchdown_angles: GridAxis
     stiffnesses: GridAxis | None = Field(None, description="Required for 'angle_stiffness'.")
     energy: Energy | None = Field(None, description="Required for 'angle_stiffness'.")
@@ -63,9 +66,19 @@ class StabilityMapRequest(BaseModel):
         pairs = {
             "angle_stiffness": ("stiffnesses", "energy"),
             "angle_energy": ("energies", "stiffness"),
+            "robustness": ("stiffnesses", "energy"),
         }
         need = pairs[self.kind]
-        other = pairs["angle_energy" if self.kind == "angle_stiffness" else "angle_stiffness"]
+        other = pairs["angle_stiffness" if self.kind == "angle_energy" else "angle_energy"]
+        if self.kind == "robustness":
+            for name in ("touchdown_angles", "stiffnesses"):
+                num = getattr(self, name).num if getattr(self, name) is not None else 0
+                if num > L.MAX_ROBUSTNESS_MAP_AXIS:
+                    raise ValueError(
+                        f"{name}.num = {num} is out of range for kind = 'robustness': need "
+                        f"num <= {L.MAX_ROBUSTNESS_MAP_AXIS} (each cell runs a step-down "
+                        "experiment)"
+                    )
         for name in need:
             if getattr(self, name) is None:
                 raise ValueError(f"{name}: required for kind = '{self.kind}'")
@@ -74,7 +87,7 @@ class StabilityMapRequest(BaseModel):
                 raise ValueError(f"{name}: not allowed for kind = '{self.kind}'")
         # axis: (field, low, high, closed interval?)
         axes = {"touchdown_angles": ("touchdown_angle", 0.0, 90.0, False)}
-        if self.kind == "angle_stiffness":
+        if self.kind != "angle_energy":
             axes["stiffnesses"] = ("stiffness", L.MIN_STIFFNESS, L.MAX_STIFFNESS, True)
         else:
             axes["energies"] = ("energy", -L.MAX_ABS_ENERGY, L.MAX_ABS_ENERGY, True)
