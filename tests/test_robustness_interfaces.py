@@ -196,3 +196,22 @@ async def test_robustness_map_job(client):
     assert r.status_code == 422 and "num <= 100" in r.json()["detail"]
     r = await client.post("/api/stability-maps", json={**body, "energies": body["stiffnesses"]})
     assert r.status_code == 422
+
+
+def test_report_has_the_robustness_section():
+    from server.report import build_report, numbers, render_html
+
+    p = WalkerParams()
+    report = build_report(p, duration=5.0, sample_dt=0.01, map_size=0, robustness_map_size=2)
+    nums = numbers(report)
+    gait = find_gaits(p)[0]
+    assert nums["robustness"]["step_down"]["limit"] == max_step_down(p, gait).limit
+    assert (
+        nums["robustness"]["push_backward"]["limit"]
+        == walker_core.max_push(p, gait, "backward").limit
+    )
+    assert len(nums["robustness_map"]["max_step_down"]) == 2
+    html = render_html(report)
+    assert "Robustness: steps and pushes" in html and "Robustness map." in html
+    with pytest.raises(ValueError, match="robustness_map_size"):
+        build_report(p, duration=1.0, robustness_map_size=1)

@@ -42,6 +42,16 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="N",
         help="stability map of N x N cells around the parameters (21; 0 leaves it out)",
     )
+    p.add_argument(
+        "--robustness-map-size",
+        type=_map_size,
+        default=11,
+        metavar="N",
+        help="robustness map (largest step down survived) of N x N cells over the same window "
+        "(11; 0 leaves it out)",
+    )
+    p.add_argument("--no-robustness", action="store_true",
+                   help="leave out the step and push limits of the most stable gait")  # fmt: skip
     p.add_argument("--out", type=Path, default=Path("report.html"), help="HTML file (report.html)")
     p.add_argument("--png", type=Path, metavar="DIR", help="also write each figure as DIR/*.png")
     p.set_defaults(run=run)
@@ -64,6 +74,8 @@ def run(args: argparse.Namespace) -> int:
         sample_dt=args.sample_dt,
         map_size=args.map_size,
         progress=progress,
+        robustness=not args.no_robustness,
+        robustness_map_size=args.robustness_map_size,
     )
     text = render_html(report)
     try:

@@ -17,7 +17,7 @@ import numpy as np
 import walker_core
 from walker_core import Trajectory, WalkerParams, simulate
 
-from ..figures import build_figures, stability_map_figure
+from ..figures import build_figures, robustness_map_figure, stability_map_figure
 
 #: The assignment's own numbers (assignment.txt, "Results"), with where each comes from.
 ASSIGNMENT = {
@@ -54,7 +54,12 @@ CAPTIONS = {
     "run's last complete step).",
     "map": "Smallest spectral radius of the periodic walking gaits around the parameters (the "
     "star); green cells are stable (spectral radius < 1).",
+    "rmap": "Largest step down survived (60 s of walking) by the most stable gait around the "
+    "parameters (the star); empty cells have no stable gait.",
 }
+#: the robustness experiments of the report, on the most stable gait
+ROBUSTNESS_EXPERIMENTS = ("step_down", "step_up", "push_forward", "push_backward", "push_up",
+                          "push_down")  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -103,6 +108,8 @@ class Report:
     stability_map: Any
     figures: dict[str, dict]
     timings: dict[str, float] = field(default_factory=dict)
+    robustness: dict[str, Any] | None = None  # experiment -> LimitResult, on gaits[0]
+    robustness_map: Any = None
 
 
 def _finite(value: float | None) -> float | int | None:
@@ -168,10 +175,14 @@ def build_report(
     sample_dt: float = 1e-3,
     map_size: int = 21,
     progress: Callable[[str], None] | None = None,
+    robustness: bool = True,
+    robustness_map_size: int = 11,
 ) -> Report:
     """Simulate, find the gaits, map the neighbourhood, and build every figure.
 
     map_size: cells per side of the stability map (0 leaves the map out), at most MAX_MAP_SIZE.
+    robustness: the step / push limits of the most stable gait; robustness_map_size: cells per
+    side of the robustness map over the same window (0 leaves it out).
     Raises ValueError naming the field for out-of-range arguments.
     """
     if (
@@ -180,6 +191,13 @@ def build_report(
         or not (map_size == 0 or 2 <= map_size <= MAX_MAP_SIZE)
     ):
         raise ValueError(f"map_size = {map_size!r} is out of range: need 0 or 2..{MAX_MAP_SIZE}")
+    if (
+        isinstance(robustness_map_size, bool)
+        or not isinstance(robustness_map_size, int)
+        or not (robustness_map_size == 0 or 2 <= robustness_map_size <= MAX_MAP_SIZE)
+    ):
+        raise ValueError(f"robustness_map_size = {robustness_map_size!r} is out of range: need 0 "
+                         f"or 2..{MAX_MAP_SIZE}")  # fmt: skip
     say = progress or (lambda _msg: None)
     timings: dict[str, float] = {}
 
@@ -205,6 +223,25 @@ def build_report(
         timings["stability_map"] = time.perf_counter() - t0
         say(f"stability map, {map_size} x {map_size} cells ({timings['stability_map']:.1f} s)")
 
+    limits = None
+    if robustness and gaits:
+        t0 = time.perf_counter()
+        limits = {}
+        for name in ROBUSTNESS_EXPERIMENTS:
+            kind, direction = name.split("_")
+            fn = walker_core.max_step if kind == "step" else walker_core.max_push
+            limits[name] = fn(params, gaits[0], direction)
+        timings["robustness"] = time.perf_counter() - t0
+        say(f"step and push limits of gait 1 ({timings['robustness']:.1f} s)")
+    rmap = None
+    if robustness_map_size:
+        t0 = time.perf_counter()
+        angles, stiffnesses = map_axes(params, robustness_map_size)
+        rmap = walker_core.robustness_map(params.energy, angles, stiffnesses, base_params=params)
+        timings["robustness_map"] = time.perf_counter() - t0
+        say(f"robustness map, {robustness_map_size} x {robustness_map_size} cells "
+            f"({timings['robustness_map']:.1f} s)")  # fmt: skip
+
     t0 = time.perf_counter()
     figures = build_figures(traj, gaits=gaits, convergence=convergence, max_points=MAX_POINTS)
     if short is not traj:
@@ -213,6 +250,10 @@ def build_report(
     if smap is not None:
         figures["map"] = stability_map_figure(
             smap, marker=(params.touchdown_angle, params.stiffness / 1000.0)
+        )
+    if rmap is not None:
+        figures["rmap"] = robustness_map_figure(
+            rmap, marker=(params.touchdown_angle, params.stiffness / 1000.0)
         )
     timings["figures"] = time.perf_counter() - t0
 
@@ -229,6 +270,8 @@ def build_report(
         stability_map=smap,
         figures=figures,
         timings=timings,
+        robustness=limits,
+        robustness_map=rmap,
     )
 
 
@@ -285,6 +328,19 @@ def numbers(report: Report) -> dict[str, Any]:
                 "converged_after_steps": getattr(conv, "converged_after_steps", None),
             },
             "stability_map": _map_summary(report.stability_map),
+            "robustness": None
+            if report.robustness is None
+            else {
+                name: {k: v for k, v in r.to_dict().items() if k != "scan"}
+                for name, r in report.robustness.items()
+            },
+            "robustness_map": None
+            if report.robustness_map is None
+            else {
+                "touchdown_angles": report.robustness_map.x_values,
+                "stiffnesses": report.robustness_map.y_values,
+                "max_step_down": report.robustness_map.max_step_down,
+            },
             "timings": report.timings,
         },
         compact=False,

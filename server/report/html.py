@@ -99,10 +99,44 @@ def _gaits_html(report: Report) -> str:
     return f'<p class="verdict">{esc(verdict)}</p>{table}'
 
 
+def _robustness_html(report: Report) -> str:
+    if report.robustness is None:
+        return "<p>No periodic walking gait here, so no robustness experiments.</p>"
+    rows = []
+    for name, r in report.robustness.items():
+        unit = r.unit
+        limit = "-" if r.limit != r.limit else (
+            f"{1000 * r.limit:.2f} mm" if unit == "m" else f"{r.limit:.4f} m/s")  # fmt: skip
+        above = r.failure_above_limit
+        s = r.settled
+        rows.append([
+            name.replace("_", " "), limit + (" (or more)" if r.limit_censored else ""),
+            "-" if above is None else f"{above.mode.replace('_', ' ')} after {above.steps} steps",
+            "-" if s is None or s.recovery_steps < 0 else str(s.recovery_steps),
+            "-" if s is None else f"{s.spectral_radius:.4f}",
+        ])  # fmt: skip
+    return (
+        "<p>Gait 1 (the most stable) disturbed once at its vertical leg orientation: a step "
+        "halfway to the next foot, or a push (a change of dx or dy). Survival: walking on for "
+        "60 s without falling, reversing or tripping; limits to 1e-4 m (m/s).</p>"
+        + _table(
+            [
+                "disturbance",
+                "largest survived",
+                "just above it fails by",
+                "recovery steps",
+                "spectral radius of the gait it settles on",
+            ],
+            rows,
+            "robustness",
+        )  # fmt: skip
+    )
+
+
 def _figure_block(key: str, report: Report) -> str:
     short = min(SHORT_WINDOW, report.duration)
     caption = CAPTIONS[key].format(short=f"{short:g} s", full=f"{report.duration:g} s")
-    title = "Stability map" if key == "map" else f"Figure {key[3:]}"
+    title = {"map": "Stability map", "rmap": "Robustness map"}.get(key, f"Figure {key[3:]}")
     return (
         f'<figure class="plot"><div class="plotly" id="plot-{key}" data-figure="{key}"></div>'
         f"<figcaption><b>{title}.</b> {html.escape(caption)}</figcaption></figure>"
@@ -156,7 +190,7 @@ def render_html(report: Report) -> str:
         f"--energy {p.energy:g} --mass {p.mass:g} --rest-length {p.rest_length:g} "
         f"--gravity {p.gravity:g} --duration {report.duration:g}"
     )
-    keys = [k for k in (*FIGURE_KEYS, "map") if k in report.figures]
+    keys = [k for k in (*FIGURE_KEYS, "map", "rmap") if k in report.figures]
     figures = json_ready({k: report.figures[k] for k in keys}, compact=True)
     map_html = (
         _figure_block("map", report)
@@ -190,6 +224,9 @@ def render_html(report: Report) -> str:
         _gaits_html(report),
         "<h2>Stability map</h2>",
         map_html,
+        "<h2>Robustness: steps and pushes</h2>",
+        _robustness_html(report),
+        _figure_block("rmap", report) if "rmap" in report.figures else "",
         "<h2>The assignment's figures, rebuilt</h2>",
         *(_figure_block(k, report) for k in FIGURE_KEYS if k in report.figures),
         f'<script type="application/json" id="report-numbers">{script_json(numbers(report))}'
