@@ -20,11 +20,19 @@ Event ids (`EVENT_*`) and status codes (`STATUS_*`) are the contract with `simul
 from __future__ import annotations
 
 import math
+import types
 
 import numpy as np
 from numba import njit
 
-from ._integrator import build_dense, dense_eval, rk_step, step_factor
+from ._integrator import (
+    build_dense,
+    build_dense_flat,
+    dense_eval,
+    rk_step,
+    rk_step_flat,
+    step_factor,
+)
 from ._samples import N_ROWS, write_sample
 from .dynamics import REST_LENGTH, TOUCHDOWN_HEIGHT, TOUCHDOWN_REACH, acceleration
 
@@ -39,6 +47,8 @@ N_FLAT_EVENT_FUNCTIONS = 7  # the events that exist on flat ground
 EVENT_TIP_EDGE = 7  # the swinging leg's tip passes the next edge of the ground (x + reach: - to +)
 EVENT_MASS_EDGE = 8  # the mass passes the next edge of the ground (x: - to +)
 N_EVENT_FUNCTIONS = 9
+HAS_EDGES = True  # (bound per compiled specialisation of `_run`, see `_specialise`)
+N_FUNCS = N_EVENT_FUNCTIONS
 
 KIND_TOUCHDOWN = 0
 KIND_TAKEOFF = 1
@@ -89,18 +99,24 @@ def segment_of(ground, x):
     return lo
 
 
-@njit(cache=True)
 def _event_values(s, feet, contact, par, gs, out):
-    out[EVENT_TOUCHDOWN] = s[1] - par[TOUCHDOWN_HEIGHT] - gs[GS_TIP_HEIGHT]
-    for i in range(2):
-        rx = s[0] - feet[i]
-        ry = s[1] - feet[2 + i]
-        out[EVENT_TAKEOFF_1 + i] = math.sqrt(rx * rx + ry * ry) - par[REST_LENGTH]
-    out[EVENT_FALL] = s[1] - gs[GS_MASS_HEIGHT]
+    if HAS_EDGES:
+        out[EVENT_TOUCHDOWN] = s[1] - par[TOUCHDOWN_HEIGHT] - gs[GS_TIP_HEIGHT]
+        for i in range(2):
+            rx = s[0] - feet[i]
+            ry = s[1] - feet[2 + i]
+            out[EVENT_TAKEOFF_1 + i] = math.sqrt(rx * rx + ry * ry) - par[REST_LENGTH]
+        out[EVENT_FALL] = s[1] - gs[GS_MASS_HEIGHT]
+        out[EVENT_TIP_EDGE] = s[0] + par[TOUCHDOWN_REACH] - gs[GS_TIP_EDGE]
+        out[EVENT_MASS_EDGE] = s[0] - gs[GS_MASS_EDGE]
+    else:  # flat ground at height 0: the feet are at height 0
+        out[EVENT_TOUCHDOWN] = s[1] - par[TOUCHDOWN_HEIGHT]
+        for i in range(2):
+            rx = s[0] - feet[i]
+            out[EVENT_TAKEOFF_1 + i] = math.sqrt(rx * rx + s[1] * s[1]) - par[REST_LENGTH]
+        out[EVENT_FALL] = s[1]
     out[EVENT_REVERSE] = s[2]
     out[EVENT_FLIGHT_APEX] = s[3]
-    out[EVENT_TIP_EDGE] = s[0] + par[TOUCHDOWN_REACH] - gs[GS_TIP_EDGE]
-    out[EVENT_MASS_EDGE] = s[0] - gs[GS_MASS_EDGE]
     if contact[0] + contact[1] == 1:
         stance = 0 if contact[0] else 1
         out[EVENT_SECTION] = s[0] - feet[stance]
@@ -146,14 +162,12 @@ def _crossed(rising, a, b):
     return a > 0.0 and b <= 0.0
 
 
-@njit(cache=True)
 def _values(s, feet, contact, par, gs, section, out):
     _event_values(s, feet, contact, par, gs, out)
     if section == SECTION_APEX or section == SECTION_FLIGHT_APEX:
         out[EVENT_SECTION] = s[3]
 
 
-@njit(cache=True)
 def _locate(eid, section, s, F, h, feet, contact, par, gs, a, b, ga, gb, tmp, vals):
     """Illinois root finding of event eid on the interpolant in theta in [a, b].
 
@@ -184,8 +198,7 @@ def _locate(eid, section, s, F, h, feet, contact, par, gs, a, b, ga, gb, tmp, va
     return b
 
 
-@njit(cache=True)
-def run(
+def _run(
     s0,
     feet0,
     contact0,
@@ -214,7 +227,8 @@ def run(
     h_max,
     max_steps,
 ):
-    """Integrate from s0 until t_end, a terminal event, or the requested section crossing.
+    """Integrate from s0 until t_end, a terminal event, or the requested section crossing
+    (compiled twice by `_specialise`: `run_flat` and `run_ground`; call `run`).
 
     feet0: the x of both feet (m); a foot stands on the ground under it (its height is taken
     from `ground`, the packed profile: `flat_ground()` for flat ground). Writes uniform
@@ -225,8 +239,6 @@ def run(
     """
     s = s0.copy()
     feet = np.empty(4)
-    n_edges = ground.shape[1] - 1
-    n_funcs = N_FLAT_EVENT_FUNCTIONS if n_edges == 0 else N_EVENT_FUNCTIONS
     for i in range(2):
         feet[i] = feet0[i]
         feet[2 + i] = ground[GROUND_HEIGHT, segment_of(ground, feet0[i])]
@@ -296,7 +308,7 @@ def run(
         found = -1
         theta_e = 2.0
         theta_a = 0.0
-        for e in range(n_funcs):
+        for e in range(N_FUNCS):
             g_a[e] = g_prev[e]
         n_sub = max(2, int(math.ceil(h / SCAN_SPACING)))
         for sub in range(1, n_sub + 1):
@@ -306,7 +318,7 @@ def run(
             else:
                 dense_eval(s, F, theta_b, tmp)
                 _values(tmp, feet, contact, par, gs, section, g_b)
-            for e in range(n_funcs):
+            for e in range(N_FUNCS):
                 if _active(e, contact, section) and _crossed(_rising(e, section), g_a[e], g_b[e]):
                     th = _locate(
                         e, section, s, F, h, feet, contact, par, gs, theta_a, theta_b,
@@ -317,7 +329,7 @@ def run(
                         found = e
             if found >= 0:
                 break
-            for e in range(n_funcs):
+            for e in range(N_FUNCS):
                 g_a[e] = g_b[e]
             theta_a = theta_b
         if found < 0:
@@ -331,7 +343,7 @@ def run(
             for j in range(4):
                 s[j] = s_new[j]
                 f[j] = K[12, j]
-            for e in range(n_funcs):
+            for e in range(N_FUNCS):
                 g_prev[e] = g_b[e]
             h *= step_factor(err, rejected)
             h = min(h, h_max)
@@ -366,7 +378,7 @@ def run(
                 contact[leg] = 0
                 if contact[0] + contact[1] == 0:
                     next_leg = 1 - leg
-                if n_edges > 0:  # a leg swings again: its tip is over this part of the ground
+                if HAS_EDGES:  # a leg swings again: its tip is over this part of the ground
                     tip_seg = segment_of(ground, s[0] + reach)
                     gs[GS_TIP_HEIGHT] = ground[GROUND_HEIGHT, tip_seg]
                     gs[GS_TIP_EDGE] = ground[GROUND_EDGE, tip_seg]
@@ -440,6 +452,55 @@ def run(
     final_state[7] = contact[1]
     final_state[8] = steps
     return status, t, n_events, n_sections, k
+
+
+def _specialise(has_edges: bool):
+    """`_run` compiled for flat ground at height 0 (has_edges False: the flat-ground loop of
+    7 event functions, bit for bit and as fast as before ground existed) or for any profile."""
+    tag = "ground" if has_edges else "flat"
+
+    def clone(fn, **bindings):
+        scope = dict(fn.__globals__)
+        scope.update(bindings)
+        copy = types.FunctionType(fn.__code__, scope, fn.__name__, fn.__defaults__, fn.__closure__)
+        copy.__qualname__ = f"{fn.__qualname__}_{tag}"  # its own numba cache entry
+        copy.__doc__ = fn.__doc__
+        return njit(cache=True)(copy)
+
+    n_funcs = N_EVENT_FUNCTIONS if has_edges else N_FLAT_EVENT_FUNCTIONS
+    events = clone(_event_values, HAS_EDGES=has_edges)
+    values = clone(_values, _event_values=events)
+    locate = clone(_locate, _values=values)
+    kernel = {} if has_edges else {"rk_step": rk_step_flat, "build_dense": build_dense_flat}
+    return clone(_run, _values=values, _locate=locate, HAS_EDGES=has_edges, N_FUNCS=n_funcs,
+                 **kernel)  # fmt: skip
+
+
+run_flat = _specialise(False)
+run_ground = _specialise(True)
+
+
+@njit(cache=True)
+def run(
+    s0, feet0, contact0, next_leg0, par, ground, t_end, sample_dt, block, sample_contact,
+    ev_t, ev_kind, ev_leg, ev_foot, ev_state, section, stop_after_sections,
+    sec_t, sec_state, sec_foot, sec_leg, phase_time, final_state, rtol, atol, h_max, max_steps,
+):  # fmt: skip
+    """Integrate from s0 until t_end, a terminal event, or the requested section crossing, over
+    the packed ground profile `ground` (`flat_ground()` for flat ground). See `_run`."""
+    if ground.shape[1] == 1 and ground[GROUND_HEIGHT, 0] == 0.0:
+        return run_flat(
+            s0, feet0, contact0, next_leg0, par, ground, t_end, sample_dt, block,
+            sample_contact, ev_t, ev_kind, ev_leg, ev_foot, ev_state, section,
+            stop_after_sections, sec_t, sec_state, sec_foot, sec_leg, phase_time, final_state,
+            rtol, atol, h_max, max_steps,
+        )  # fmt: skip
+    return run_ground(
+        s0, feet0, contact0, next_leg0, par, ground, t_end, sample_dt, block,
+        sample_contact, ev_t, ev_kind, ev_leg, ev_foot, ev_state, section,
+        stop_after_sections, sec_t, sec_state, sec_foot, sec_leg, phase_time, final_state,
+        rtol, atol, h_max, max_steps,
+    )  # fmt: skip
 
 
 @njit(cache=True)

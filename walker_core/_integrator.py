@@ -10,9 +10,10 @@ from __future__ import annotations
 
 from numba import njit
 
-from ._dop853_kernel import build_dense, rk_step
+from ._dop853_kernel import build_dense, build_dense_flat, rk_step, rk_step_flat
 
-__all__ = ["build_dense", "dense_eval", "rk_step", "step_factor"]
+__all__ = ["build_dense", "build_dense_flat", "dense_eval", "rk_step", "rk_step_flat",
+           "step_factor"]  # fmt: skip
 
 SAFETY = 0.9
 MIN_FACTOR = 0.2

@@ -38,6 +38,24 @@ def acceleration_xy(x, y, foot_1, foot_2, foot_1_y, foot_2_y, on_1, on_2, l0, k_
     return ax, ay
 
 
+@njit(cache=True, inline="always")
+def acceleration_xy_flat(x, y, foot_1, foot_2, on_1, on_2, l0, k_over_m, g):
+    """`acceleration_xy` with both feet at height 0 (flat ground)."""
+    ax = 0.0
+    ay = -g
+    if on_1:
+        rx = x - foot_1
+        q = k_over_m * (l0 / math.sqrt(rx * rx + y * y) - 1.0)
+        ax += q * rx
+        ay += q * y
+    if on_2:
+        rx = x - foot_2
+        q = k_over_m * (l0 / math.sqrt(rx * rx + y * y) - 1.0)
+        ax += q * rx
+        ay += q * y
+    return ax, ay
+
+
 @njit(cache=True)
 def acceleration(s, feet, contact, par, out):
     """Write ds/dt into `out` (length 4)."""
