@@ -72,11 +72,12 @@ def main() -> None:
     for name, params in CASES.items():
         gait = find_gaits(params)[0]
         max_step_down(params, gait)  # warm-up
-        times, times_id = [], []
+        times, times_id, cpu = [], [], []
         for _ in range(args.repeat):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             r = max_step_down(params, gait, identify_gait=False)
             times.append(time.perf_counter() - t0)
+            cpu.append(time.process_time() - c0)
             t0 = time.perf_counter()
             full = max_step_down(params, gait)
             times_id.append(time.perf_counter() - t0)
@@ -84,22 +85,27 @@ def main() -> None:
         print(f"{name}: max step down {1000 * r.limit:.2f} mm in {r.runs} runs of 60 s")
         print(f"  max_step_down, compiled engine:           {1000 * med:8.1f} ms  "
               f"(min {1000 * min(times):.1f} ms; with the settled gait {1000 * med_id:.1f} ms, "
-              f"{full.runs} runs)")  # fmt: skip
+              f"{full.runs} runs); CPU time {1000 * statistics.median(cpu):.1f} ms")  # fmt: skip
         if not args.no_scipy:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             ref = scipy_max_step_down(params, gait)
             t_ref = time.perf_counter() - t0
+            cpu_ref = time.process_time() - c0
             print(f"  same experiment on scipy solve_ivp:       {t_ref:8.2f} s   "
                   f"({t_ref / med:.0f}x; limit {1000 * ref.limit:.2f} mm, "
                   f"{'same' if abs(ref.limit - r.limit) <= rb.STEP_RESOLUTION else 'DIFFERENT'}"
-                  f", {ref.runs} runs)")  # fmt: skip
+                  f", {ref.runs} runs; CPU {cpu_ref:.2f} s, "
+                  f"{cpu_ref / statistics.median(cpu):.0f}x)")  # fmt: skip
     if args.map:
         n = args.map
         t0 = time.perf_counter()
+        c0 = sum(os.times()[:4])
         m = robustness_map(816.0, np.linspace(60, 80, n), np.linspace(5000, 30000, n))
         wall = time.perf_counter() - t0
+        cpu = sum(os.times()[:4]) - c0
         ok = np.isfinite(m.max_step_down)
-        print(f"robustness map {n} x {n} at 816 J, {os.cpu_count()} workers: {wall:.1f} s wall "
+        print(f"robustness map {n} x {n} at 816 J, {os.cpu_count()} workers: {wall:.1f} s wall, "
+              f"{cpu:.1f} s CPU (this process and its workers) "
               f"({int(ok.sum())} cells with a stable gait, load average "
               f"{os.getloadavg()[0]:.2f} at the end)")  # fmt: skip
 
