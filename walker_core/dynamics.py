@@ -58,9 +58,12 @@ def acceleration_xy_flat(x, y, foot_1, foot_2, on_1, on_2, l0, k_over_m, g):
 
 @njit(cache=True)
 def acceleration(s, feet, contact, par, out):
-    """Write ds/dt into `out` (length 4)."""
+    """Write ds/dt into `out` (length 4). `feet` is [x1, x2, y1, y2], or [x1, x2] for feet at
+    height 0."""
+    y1 = feet[2] if feet.shape[0] >= N_FEET_VALUES else 0.0
+    y2 = feet[3] if feet.shape[0] >= N_FEET_VALUES else 0.0
     ax, ay = acceleration_xy(
-        s[0], s[1], feet[0], feet[1], feet[2], feet[3], contact[0], contact[1],
+        s[0], s[1], feet[0], feet[1], y1, y2, contact[0], contact[1],
         par[REST_LENGTH], par[STIFFNESS] / par[MASS], par[GRAVITY],
     )  # fmt: skip
     out[0] = s[2]

@@ -45,10 +45,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--robustness-map-size",
         type=_map_size,
-        default=11,
+        default=None,
         metavar="N",
         help="robustness map (largest step down survived) of N x N cells over the same window "
-        "(11; 0 leaves it out)",
+        "(default: the smaller of 11 and --map-size; 0 leaves it out)",
     )
     p.add_argument("--no-robustness", action="store_true",
                    help="leave out the step and push limits of the most stable gait")  # fmt: skip

@@ -16,12 +16,11 @@ from fastapi import FastAPI, HTTPException, Query, Request
 from fastapi.responses import Response
 from starlette.concurrency import run_in_threadpool
 
-from walker_core import WalkerParams, find_gaits, gait_of
+from walker_core import StartState, WalkerParams, find_gaits, gait_of, simulate
 
 from .. import figures
 from ..api.encoding import ORJSONResponse
 from ..api.schemas import SimulateRequest
-from ..api.simulate import run_simulation
 from . import scene
 from .sessions import _check_sid
 
@@ -58,7 +57,16 @@ def _summary(traj) -> dict:
 
 
 def _simulate(req: SimulateRequest):
-    return run_simulation(req)  # the same call as POST /api/simulate (ground included)
+    start = None
+    if req.start is not None:
+        start = StartState(**req.start.model_dump())
+    return simulate(
+        WalkerParams(**req.params_dict()),
+        duration=req.duration,
+        sample_dt=req.sample_dt,
+        start=start,
+        ground=req.ground.to_ground() if req.ground is not None else None,
+    )
 
 
 def _figures_answer(req: SimulateRequest, host: scene.SceneHost | None, sid, seq) -> bytes:

@@ -40,6 +40,7 @@ MAX_POINTS = 20_000  # samples per time series in the HTML (the run itself is no
 ANGLE_SPAN = 4.0
 STIFFNESS_SPAN = 0.5
 MAX_MAP_SIZE = 101
+DEFAULT_ROBUSTNESS_MAP_SIZE = 11  # (each cell runs a step-down experiment)
 
 CAPTIONS = {
     "fig3": "Trajectory of the mass in (x, y) and the horizontal and vertical spring force of each "
@@ -176,13 +177,14 @@ def build_report(
     map_size: int = 21,
     progress: Callable[[str], None] | None = None,
     robustness: bool = True,
-    robustness_map_size: int = 11,
+    robustness_map_size: int | None = None,
 ) -> Report:
     """Simulate, find the gaits, map the neighbourhood, and build every figure.
 
     map_size: cells per side of the stability map (0 leaves the map out), at most MAX_MAP_SIZE.
     robustness: the step / push limits of the most stable gait; robustness_map_size: cells per
-    side of the robustness map over the same window (0 leaves it out).
+    side of the robustness map over the same window (0 leaves it out; default: min(11,
+    map_size), so no map at all with map_size 0).
     Raises ValueError naming the field for out-of-range arguments.
     """
     if (
@@ -191,6 +193,8 @@ def build_report(
         or not (map_size == 0 or 2 <= map_size <= MAX_MAP_SIZE)
     ):
         raise ValueError(f"map_size = {map_size!r} is out of range: need 0 or 2..{MAX_MAP_SIZE}")
+    if robustness_map_size is None:
+        robustness_map_size = min(DEFAULT_ROBUSTNESS_MAP_SIZE, map_size)
     if (
         isinstance(robustness_map_size, bool)
         or not isinstance(robustness_map_size, int)
