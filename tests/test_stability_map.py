@@ -44,7 +44,8 @@ def test_each_cell_matches_find_gaits(small_map):
     m = small_map
     for i, k in enumerate(STIFFNESSES):
         for j, a in enumerate(ANGLES):
-            gaits = find_gaits(WalkerParams(touchdown_angle=a, stiffness=k, energy=816.0))
+            p = WalkerParams(touchdown_angle=a, stiffness=k, energy=816.0)
+            gaits = find_gaits(p, kind="walking")
             assert m.n_gaits[i, j] == len(gaits)
             stable = [g for g in gaits if g.stable]
             assert m.n_stable[i, j] == len(stable)

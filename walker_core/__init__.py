@@ -11,6 +11,7 @@ from .convergence import GaitConvergence, gait_of
 from .gaits import PeriodicGait, find_gaits
 from .params import PARAM_RANGES, WalkerParams
 from .return_map import StepResult, return_map
+from .running import RunningStep, running_return_map
 from .simulate import simulate
 from .stability_map import (
     CLASSIFICATIONS,
@@ -55,12 +56,14 @@ __all__ = [
     "GaitConvergence",
     "MapCancelled",
     "PeriodicGait",
+    "RunningStep",
     "StabilityMap",
     "StepResult",
     "basin_of_attraction",
     "find_gaits",
     "gait_of",
     "return_map",
+    "running_return_map",
     "stability_map",
     "stability_map_energy",
 ]

@@ -1,7 +1,8 @@
 """Which periodic gait a simulated run converges to (`gait_of`, `GaitConvergence`).
 
 The run's states at each vertical leg orientation (VLO) are compared with the VLO states of the
-periodic gaits; the distance is the Euclidean norm of (y - y*, dy - dy*) in m and m/s.
+periodic gaits (a running gait's VLO state is its mid-stance, the VLO crossing of its one-step
+trajectory); the distance is the Euclidean norm of (y - y*, dy - dy*) in m and m/s.
 """
 
 from __future__ import annotations
@@ -42,6 +43,14 @@ class GaitConvergence:
         }
 
 
+def _vlo_state(gait: PeriodicGait) -> tuple[float, float]:
+    """(y, dy) of the gait at VLO: its section state (walking) or its mid-stance (running)."""
+    if gait.kind == "walking":
+        return gait.y, gait.dy
+    vlo = gait.trajectory.vlo
+    return (float(vlo.y[0]), float(vlo.dy[0])) if len(vlo.y) else (np.inf, np.inf)
+
+
 def gait_of(
     trajectory: Trajectory,
     gaits: list[PeriodicGait] | None = None,
@@ -60,7 +69,7 @@ def gait_of(
     empty.setflags(write=False)
     if not gaits or len(y) == 0:
         return GaitConvergence(None, None, empty, False, None, tolerance)
-    dist = np.array([np.hypot(y - g.y, dy - g.dy) for g in gaits])  # (gaits, steps)
+    dist = np.array([np.hypot(y - gy, dy - gdy) for gy, gdy in map(_vlo_state, gaits)])
     index = int(np.argmin(dist[:, -1]))
     d = dist[index]
     d.setflags(write=False)

@@ -1,10 +1,12 @@
-"""Period-1 walking gaits: fixed points of the VLO return map and their Floquet multipliers.
+"""Period-1 gaits, walking and running: fixed points of the return maps and their Floquet
+multipliers.
 
-`find_gaits(params)` runs the systematic search of `_gait_kernels.search_gaits` (symmetric scan
-on dy = 0, a grid of Newton seeds, forward iteration), then for each fixed point computes the
-Jacobian of the return map by central differences at two step sizes combined by Richardson
-extrapolation, its two eigenvalues (the step-to-step Floquet multipliers), and the one-step
-trajectory.
+`find_gaits(params)` runs the systematic walking search of `_gait_kernels.search_gaits`
+(symmetric scan on dy = 0, a grid of Newton seeds, forward iteration) on the VLO section, then
+for each fixed point computes the Jacobian of the return map by central differences at two step
+sizes combined by Richardson extrapolation, its two eigenvalues (the step-to-step Floquet
+multipliers), and the one-step trajectory; and the running search of `running.running_gait_rows`
+on the flight-apex section (1-D: one multiplier).
 """
 
 from __future__ import annotations
@@ -17,6 +19,9 @@ import numpy as np
 from . import _gait_kernels as gk
 from ._engine import SECTION_APEX
 from .params import WalkerParams
+from .running import SYMMETRIC_TOLERANCE as RUNNING_SYMMETRIC_TOLERANCE
+from .running import RunningGaitRow, running_gait_rows
+from .similarity import scaled_problem
 from .simulate import simulate
 from .start import StartState
 from .trajectory import Trajectory
@@ -52,18 +57,28 @@ class GaitRow:
         return max(abs(e) for e in self.eigenvalues)
 
 
+KINDS = ("walking", "running")
+GAIT_SELECTIONS = ("both", "walking", "running")
+
+
 @dataclass(frozen=True, slots=True)
 class PeriodicGait:
-    """A period-1 walking gait, described at its vertical leg orientation (VLO) state.
+    """A period-1 gait: `kind` "walking" (described at its vertical leg orientation (VLO) state)
+    or "running" (described at its flight apex).
 
-    y, dy, dx: VLO state (m, m/s, m/s); step_duration (s) and step_length (m, between
-    consecutive stance feet) of one step; mean_speed = step_length / step_duration (m/s);
-    double_support_fraction of the step; peak_vertical_force of a leg (body weights, over the
-    1 ms samples of the step); eigenvalues: the two Floquet multipliers of the step-to-step map
-    (largest modulus first); spectral_radius = max |eigenvalue|; stable = spectral_radius < 1;
-    symmetric = |dy| < 1e-8 at VLO (the step is time-reversal symmetric about VLO);
-    residual = |P(s) - s| at the fixed point; trajectory: one step, VLO to next VLO, sampled at
-    1 ms (at its two ends if the step is shorter).
+    y, dy, dx: VLO state (walking) or flight-apex state (running, dy = 0) (m, m/s, m/s);
+    step_duration (s) and step_length (m, between consecutive stance feet) of one step (VLO to
+    VLO, or apex to apex); mean_speed = step_length / step_duration (m/s);
+    double_support_fraction of the step (0 for running); peak_vertical_force of a leg (body
+    weights, over the 1 ms samples of the step); eigenvalues: the Floquet multipliers of the
+    step-to-step map, largest modulus first (two for walking, one real one for running: the
+    running map is 1-D at fixed energy); spectral_radius = max |eigenvalue|; stable =
+    spectral_radius < 1; symmetric: the step is time-reversal symmetric (walking: |dy| < 1e-8
+    at VLO; running: take-off angle = touchdown angle within 1e-7 rad); residual = |P(s) - s| at
+    the fixed point; trajectory: one step, sampled at 1 ms (at its two ends if the step is
+    shorter). duty_factor: the fraction of a stride (two steps) each foot is on the ground
+    (walking 0.5 + double_support_fraction / 2; running < 0.5); flight_fraction: fraction of the
+    step with both legs off the ground (0 for walking).
     """
 
     params: WalkerParams
@@ -75,21 +90,29 @@ class PeriodicGait:
     mean_speed: float
     double_support_fraction: float
     peak_vertical_force: float
-    eigenvalues: tuple[complex, complex]
+    eigenvalues: tuple[complex, ...]
     spectral_radius: float
     stable: bool
     symmetric: bool
     residual: float
     trajectory: Trajectory = field(repr=False, compare=False)
+    kind: str = "walking"
+    duty_factor: float = math.nan
+    flight_fraction: float = 0.0
 
     @property
     def start(self) -> StartState:
-        """The VLO state as a StartState (leg 1 in stance at x = 0)."""
+        """The gait's section state as a StartState: walking, the VLO state (leg 1 in stance at
+        x = 0); running, the flight apex at x = 0 (both legs off the ground, leg 2 next)."""
+        if self.kind == "running":
+            return StartState(x=0.0, y=self.y, dy=0.0, foot_1=None, foot_2=None,
+                              next_touchdown_leg=2)  # fmt: skip
         return StartState(x=0.0, y=self.y, dy=self.dy, foot_1=0.0, foot_2=None)
 
     def to_dict(self, include_trajectory: bool = False) -> dict:
         """JSON-safe dict; eigenvalues as [{"re": .., "im": ..}, ..]."""
         out = {
+            "kind": self.kind,
             "y": self.y,
             "dy": self.dy,
             "dx": self.dx,
@@ -97,6 +120,8 @@ class PeriodicGait:
             "step_length": self.step_length,
             "mean_speed": self.mean_speed,
             "double_support_fraction": self.double_support_fraction,
+            "duty_factor": self.duty_factor,
+            "flight_fraction": self.flight_fraction,
             "peak_vertical_force": self.peak_vertical_force,
             "eigenvalues": [{"re": float(e.real), "im": float(e.imag)} for e in self.eigenvalues],
             "spectral_radius": self.spectral_radius,
@@ -137,6 +162,11 @@ def section_multipliers(
     down), at the gait's first apex with the other leg in stance; section "vlo": the VLO map.
     The multipliers do not depend on the section (the fixed point's coordinates do).
     """
+    if gait.kind != "walking":
+        raise ValueError(
+            "section_multipliers is for walking gaits; a running gait's multiplier is "
+            "walker_core.running.running_multiplier(params, gait.y)"
+        )
     if section == "vlo":
         return eigenvalues_of(floquet_jacobian(params, gait.y, gait.dy, h))
     if section != "apex":
@@ -161,30 +191,6 @@ def section_multipliers(
             levels.append((step(*e) - step(-e[0], -e[1])) / (2.0 * hh))
         jac[:, col] = (4.0 * levels[1] - levels[0]) / 3.0
     return eigenvalues_of(jac)
-
-
-REFERENCE = (80.0, 1.0, 9.81)  # mass (kg), rest length (m), gravity (m/s^2) of the search
-
-
-def scaled_problem(params: WalkerParams) -> tuple[WalkerParams, float, float]:
-    """The dynamically similar walker with the reference mass, leg length and gravity, and the
-    length and time scales (L, T) back to `params`: y = L y', dy = (L / T) dy', t = T t'.
-
-    The search's tolerances and steps are absolute (m, m/s); searching the similar walker makes
-    them relative to l0 and sqrt(g l0). The multipliers do not change.
-    """
-    if (params.mass, params.rest_length, params.gravity) == REFERENCE:
-        return params, 1.0, 1.0
-    m_ref, l_ref, g_ref = REFERENCE
-    mass_scale = params.mass / m_ref
-    length = params.rest_length / l_ref
-    time = math.sqrt(length * g_ref / params.gravity)
-    similar = params.replace(
-        mass=m_ref, rest_length=l_ref, gravity=g_ref,
-        stiffness=params.stiffness * time**2 / mass_scale,
-        energy=params.energy * time**2 / (mass_scale * length**2),
-    )  # fmt: skip
-    return similar, length, time
 
 
 def gait_rows(params: WalkerParams, rtol: float = RTOL) -> tuple[list[GaitRow], np.ndarray]:
@@ -237,18 +243,47 @@ def _gait_from_row(params: WalkerParams, row: GaitRow) -> PeriodicGait:
         double_support_fraction=row.double_support_time / row.step_duration,
         peak_vertical_force=peak, eigenvalues=row.eigenvalues, spectral_radius=radius,
         stable=bool(radius < 1.0), symmetric=bool(abs(row.dy) < SYMMETRIC_TOLERANCE),
-        residual=row.residual, trajectory=traj,
+        residual=row.residual, trajectory=traj, kind="walking",
+        duty_factor=0.5 + 0.5 * row.double_support_time / row.step_duration, flight_fraction=0.0,
     )  # fmt: skip
 
 
-def find_gaits(params: WalkerParams) -> list[PeriodicGait]:
-    """Every period-1 walking gait the search finds at `params`, most stable first.
+def _running_gait_from_row(params: WalkerParams, row: RunningGaitRow) -> PeriodicGait:
+    start = StartState(x=0.0, y=row.y, dy=0.0, foot_1=None, foot_2=None, next_touchdown_leg=2)
+    dt = min(TRAJECTORY_DT, row.step_duration)
+    traj = simulate(params, duration=row.step_duration, sample_dt=dt, start=start)
+    peak = max(float(np.max(leg.force_y)) for leg in traj.legs) / params.body_weight
+    radius = row.spectral_radius
+    asymmetry = abs(math.radians(row.takeoff_angle) - params.touchdown_angle_rad)
+    return PeriodicGait(
+        params=params, y=row.y, dy=0.0, dx=row.dx, step_duration=row.step_duration,
+        step_length=row.step_length, mean_speed=row.mean_speed, double_support_fraction=0.0,
+        peak_vertical_force=peak, eigenvalues=row.eigenvalues, spectral_radius=radius,
+        stable=bool(radius < 1.0), symmetric=bool(asymmetry < RUNNING_SYMMETRIC_TOLERANCE),
+        residual=row.residual, trajectory=traj, kind="running",
+        duty_factor=0.5 * row.stance_time / row.step_duration,
+        flight_fraction=row.flight_time / row.step_duration,
+    )  # fmt: skip
 
-    See the README ("Gait analysis and stability maps") for the search region and what it can
-    miss. An empty list means no periodic walking gait was found.
+
+def find_gaits(params: WalkerParams, kind: str = "both") -> list[PeriodicGait]:
+    """Every period-1 gait the searches find at `params`: kind "both" (default), "walking" or
+    "running". Walking gaits come first, then running gaits, each most stable first.
+
+    See the README ("Gait analysis and stability maps") for the search regions and what they can
+    miss. An empty list means no periodic gait of the asked kind was found.
     """
     if not isinstance(params, WalkerParams):
         raise ValueError(f"params must be a WalkerParams, got {type(params).__name__}")
-    rows, _ = gait_rows(params)
-    rows.sort(key=lambda r: (r.spectral_radius, r.y, r.dy))
-    return [_gait_from_row(params, r) for r in rows]
+    if kind not in GAIT_SELECTIONS:
+        raise ValueError(f"kind = {kind!r} is not known: use one of {', '.join(GAIT_SELECTIONS)}")
+    out: list[PeriodicGait] = []
+    if kind in ("both", "walking"):
+        rows, _ = gait_rows(params)
+        rows.sort(key=lambda r: (r.spectral_radius, r.y, r.dy))
+        out += [_gait_from_row(params, r) for r in rows]
+    if kind in ("both", "running"):
+        running, _ = running_gait_rows(params)
+        running.sort(key=lambda r: (r.spectral_radius, r.y))
+        out += [_running_gait_from_row(params, r) for r in running]
+    return out
