@@ -33,6 +33,7 @@ CASES = [
     pytest.param(67.0, 20_000.0, 1784.8, id="classic-67"),
     pytest.param(60.0, 15_000.0, 2200.0, id="60deg-15kN"),
     pytest.param(75.5, 5_000.0, 816.0, id="walking-energy"),
+    pytest.param(63.0378878827, 10_651.4164931, 1734.10164832, id="apex-just-above-touchdown"),
 ]
 
 
@@ -270,12 +271,16 @@ def test_forward_simulation_leaves_an_unstable_gait(classic):
 @pytest.mark.parametrize(
     "alpha,k,energy",
     [(68.0, 20_000.0, 1784.8), (60.0, 15_000.0, 2200.0), (76.4351, 6847.2, 2040.41),
-     (66.35, 20_000.0, 1784.8), (75.5, 5_000.0, 816.0)],
+     (66.35, 20_000.0, 1784.8), (75.5, 5_000.0, 816.0), (63.0378878827, 10651.4164931, 1734.10164832),
+     (79.518938, 5549.917115, 2363.602772)],
 )  # fmt: skip
 def test_search_finds_every_fixed_point_of_a_dense_scan(alpha, k, energy):
     """Brute force: 20,000 heights uniform over the admissible range, every sign change of
     P(y) - y refined. (76.4351 deg has a fixed point next to the edge where steps reverse; 66.35
-    deg two close fixed points near the fold where they are born.)"""
+    deg two close fixed points near the fold where they are born; 63.04 deg a fixed point 0.12 mm
+    above the touchdown height, whose neighbours 0.1 mm above fall at the next apex; 79.52 deg one
+    on a 12 mm island of running steps between steps that fall in stance and steps that reverse,
+    narrower than the scan spacing there.)"""
     p = WalkerParams(touchdown_angle=alpha, stiffness=k, energy=energy)
     par = p.as_array()
     lo, hi = rk.running_height_range(par, energy)

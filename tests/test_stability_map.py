@@ -40,37 +40,76 @@ def test_map_shape_and_axes(small_map):
     assert not m.spectral_radius.flags.writeable
 
 
+def _check_kind(m, i, j, gaits, prefix):
+    names = {
+        "": ("spectral_radius", "n_gaits", "n_stable", "stable_speed", "stable_step_duration"),
+        "running": ("running_spectral_radius", "n_running", "n_stable_running", "running_speed",
+                    "running_step_duration"),
+    }[prefix]  # fmt: skip
+    radius, n, n_stable, speed, duration = (getattr(m, name)[i, j] for name in names)
+    assert n == len(gaits)
+    stable = [g for g in gaits if g.stable]
+    assert n_stable == len(stable)
+    if gaits:
+        assert radius == gaits[0].spectral_radius
+    else:
+        assert np.isnan(radius)
+    if stable:
+        assert speed == stable[0].mean_speed and duration == stable[0].step_duration
+    else:
+        assert np.isnan(speed) and np.isnan(duration)
+    return bool(stable)
+
+
 def test_each_cell_matches_find_gaits(small_map):
     m = small_map
+    assert m.gaits == "both"
     for i, k in enumerate(STIFFNESSES):
         for j, a in enumerate(ANGLES):
-            p = WalkerParams(touchdown_angle=a, stiffness=k, energy=816.0)
-            gaits = find_gaits(p, kind="walking")
-            assert m.n_gaits[i, j] == len(gaits)
-            stable = [g for g in gaits if g.stable]
-            assert m.n_stable[i, j] == len(stable)
-            if gaits:
-                assert m.spectral_radius[i, j] == gaits[0].spectral_radius
-            else:
-                assert np.isnan(m.spectral_radius[i, j])
+            gaits = find_gaits(WalkerParams(touchdown_angle=a, stiffness=k, energy=816.0))
+            walking = [g for g in gaits if g.kind == "walking"]
+            running = [g for g in gaits if g.kind == "running"]
+            stable_w = _check_kind(m, i, j, walking, "")
+            stable_r = _check_kind(m, i, j, running, "running")
             cls = CLASSIFICATIONS[m.classification[i, j]]
-            if stable:
-                assert cls == "stable_walking"
-                assert m.stable_speed[i, j] == stable[0].mean_speed
-                assert m.stable_step_duration[i, j] == stable[0].step_duration
-            else:
-                assert np.isnan(m.stable_speed[i, j])
-                assert cls == ("unstable_walking" if gaits else cls)
-                assert cls != "stable_walking"
+            expected = {
+                (True, True): "both_stable", (True, False): "stable_walking",
+                (False, True): "stable_running",
+                (False, False): "only_unstable" if gaits else "none",
+            }[(stable_w, stable_r)]  # fmt: skip
+            assert cls == expected
     assert (m.classification == CLASSIFICATIONS.index("stable_walking")).any()
+
+
+def test_the_classic_running_case_on_a_map():
+    """Over (alpha, E) at k = 20 kN/m: the classic running case (68 deg, 1784.8 J) is stable
+    running, the assignment's energy at 68 deg is stable walking; one kind only when asked."""
+    with ThreadPoolExecutor(2) as pool:
+        m = stability_map_energy(20000.0, [68.0], [810.0, 1784.8], executor=pool)
+        walk = stability_map_energy(20000.0, [68.0], [810.0, 1784.8], executor=pool,
+                                    gaits="walking")  # fmt: skip
+        run = stability_map_energy(20000.0, [68.0], [810.0, 1784.8], executor=pool,
+                                   gaits="running")  # fmt: skip
+    assert CLASSIFICATIONS[m.classification[1, 0]] == "stable_running"
+    assert m.running_speed[1, 0] == pytest.approx(5.0593, abs=1e-4)
+    assert m.running_spectral_radius[1, 0] == pytest.approx(0.161308, abs=1e-6)
+    assert walk.gaits == "walking" and run.gaits == "running"
+    assert np.all(walk.n_running == 0) and np.all(np.isnan(walk.running_spectral_radius))
+    assert np.all(run.n_gaits == 0) and np.all(np.isnan(run.spectral_radius))
+    assert np.array_equal(walk.spectral_radius, m.spectral_radius, equal_nan=True)
+    assert np.array_equal(run.running_spectral_radius, m.running_spectral_radius, equal_nan=True)
+    assert CLASSIFICATIONS[run.classification[1, 0]] == "stable_running"
+    with pytest.raises(ValueError, match="gaits = 'hopping' is not known"):
+        stability_map_energy(20000.0, [68.0], [810.0], gaits="hopping")
 
 
 def test_map_is_reproducible_with_another_executor(small_map):
     with ThreadPoolExecutor(2) as pool:
         again = stability_map(816.0, ANGLES, STIFFNESSES, executor=pool)
-    for name in ("n_gaits", "n_stable", "classification"):
+    for name in ("n_gaits", "n_stable", "n_running", "n_stable_running", "classification"):
         assert np.array_equal(getattr(again, name), getattr(small_map, name))
-    for name in ("spectral_radius", "stable_speed", "stable_step_duration"):
+    for name in ("spectral_radius", "stable_speed", "stable_step_duration",
+                 "running_spectral_radius", "running_speed", "running_step_duration"):  # fmt: skip
         assert np.array_equal(getattr(again, name), getattr(small_map, name), equal_nan=True)
 
 

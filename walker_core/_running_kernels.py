@@ -35,6 +35,7 @@ MAX_GAITS = 16
 COL_Y, COL_DX, COL_DURATION, COL_LENGTH, COL_STANCE, COL_FLIGHT, COL_RESIDUAL = range(7)
 N_COLS = 7
 EDGE_BISECTIONS = 12  # halvings towards the edge of the region where the next apex is reached
+ISLAND_BISECTIONS = 8  # halvings looking for usable steps between two different failures
 
 
 @njit(cache=True)
@@ -211,6 +212,31 @@ def _add(found, n, row, dedup_tol):
 
 
 @njit(cache=True)
+def _edge(par, energy, good_y, good_g, bad_y, seed_rtol, brackets, n_br):
+    """Bisect from a usable height (good_y, P - y = good_g) towards an unusable one (bad_y),
+    EDGE_BISECTIONS times; a sign change met on the way is appended to `brackets`. Returns the
+    new bracket count."""
+    edge_y, edge_g = good_y, good_g
+    for _ in range(EDGE_BISECTIONS):
+        mid = 0.5 * (edge_y + bad_y)
+        good, gm = _residual(par, energy, mid, seed_rtol)
+        if good:
+            if (gm > 0.0) != (edge_g > 0.0):
+                lo_y, hi_y, lo_g, hi_g = edge_y, mid, edge_g, gm
+                if lo_y > hi_y:
+                    lo_y, hi_y, lo_g, hi_g = hi_y, lo_y, hi_g, lo_g
+                brackets[n_br, 0] = lo_y
+                brackets[n_br, 1] = hi_y
+                brackets[n_br, 2] = lo_g
+                brackets[n_br, 3] = hi_g
+                return n_br + 1
+            edge_y, edge_g = mid, gm
+        else:
+            bad_y = mid
+    return n_br
+
+
+@njit(cache=True)
 def search_running(par, energy, n_scan, rtol, seed_rtol, res_tol, found, stats):
     """Every period-1 running gait: the zeros of P(y) - y on the admissible apex range.
 
@@ -221,6 +247,9 @@ def search_running(par, energy, n_scan, rtol, seed_rtol, res_tol, found, stats):
     2. edges: between a scan point whose next apex was reached and a neighbour whose was not, 12
        bisections towards the edge of that region; a sign change met on the way is bracketed
        (a fixed point next to the edge, e.g. where the walker starts to bounce backwards);
+       islands: between two neighbours whose steps failed differently (e.g. "fell" and
+       "reversed"), 8 bisections look for a step that reaches its next apex, and both edges of
+       that island are searched the same way;
     3. dips: at every interior local minimum of |P(y) - y| among the scan points (no sign change
        on either side), successive parabolic interpolation (up to 8 steps) looks for a dip
        through zero between its neighbours (two close fixed points, e.g. near a fold) and
@@ -239,6 +268,7 @@ def search_running(par, energy, n_scan, rtol, seed_rtol, res_tol, found, stats):
     ys = np.empty(n_scan)
     gs = np.empty(n_scan)
     usable = np.zeros(n_scan, dtype=np.bool_)
+    codes = np.zeros(n_scan, dtype=np.int64)
     calls = 0
     n_ok = 0
     n_mixed = 0
@@ -247,6 +277,7 @@ def search_running(par, energy, n_scan, rtol, seed_rtol, res_tol, found, stats):
         ys[i] = y_lo + (y_hi - y_lo) * u * u
         o, y1, _, _, _, _, _, _, _, _ = running_step(par, energy, ys[i], seed_rtol, seed_rtol)
         calls += 1
+        codes[i] = o
         if o == OK:
             n_ok += 1
         elif o == MIXED:
@@ -255,7 +286,7 @@ def search_running(par, energy, n_scan, rtol, seed_rtol, res_tol, found, stats):
         gs[i] = y1 - ys[i] if usable[i] else math.nan
     n_found = 0
     row = np.empty(N_COLS)
-    brackets = np.empty((3 * n_scan, 4))
+    brackets = np.empty((5 * n_scan, 4))
     n_br = 0
     for i in range(n_scan - 1):
         if usable[i] and usable[i + 1] and (gs[i] > 0.0) != (gs[i + 1] > 0.0):
@@ -265,32 +296,34 @@ def search_running(par, energy, n_scan, rtol, seed_rtol, res_tol, found, stats):
             brackets[n_br, 3] = gs[i + 1]
             n_br += 1
     # edges: between a usable scan point and an unusable neighbour, bisect towards the edge of
-    # the usable region (EDGE_BISECTIONS halvings) and bracket a sign change next to the edge
+    # the usable region and bracket a sign change next to the edge
     for i in range(n_scan - 1):
-        if usable[i] == usable[i + 1]:
+        if usable[i] and not usable[i + 1]:
+            n_br = _edge(par, energy, ys[i], gs[i], ys[i + 1], seed_rtol, brackets, n_br)
+            calls += EDGE_BISECTIONS
+        elif usable[i + 1] and not usable[i]:
+            n_br = _edge(par, energy, ys[i + 1], gs[i + 1], ys[i], seed_rtol, brackets, n_br)
+            calls += EDGE_BISECTIONS
+    # islands: between two unusable neighbours that fail differently, look for a usable point
+    # by bisection (ISLAND_BISECTIONS); if one is found, search its two edges
+    for i in range(n_scan - 1):
+        if usable[i] or usable[i + 1] or codes[i] == codes[i + 1]:
             continue
-        good_y, good_g = (ys[i], gs[i]) if usable[i] else (ys[i + 1], gs[i + 1])
-        bad_y = ys[i + 1] if usable[i] else ys[i]
-        edge_y, edge_g = good_y, good_g
-        for _ in range(EDGE_BISECTIONS):
-            mid = 0.5 * (edge_y + bad_y)
-            good, gm = _residual(par, energy, mid, seed_rtol)
+        a, code_a, b = ys[i], codes[i], ys[i + 1]
+        for _ in range(ISLAND_BISECTIONS):
+            mid = 0.5 * (a + b)
+            om, y1, _, _, _, _, _, _, _, _ = running_step(par, energy, mid, seed_rtol, seed_rtol)
             calls += 1
-            if good:
-                if (gm > 0.0) != (edge_g > 0.0):
-                    break  # a sign change inside the usable part: bracket it below
-                edge_y, edge_g = mid, gm
+            if (om == OK or om == FELL) and math.isfinite(y1):
+                g_mid = y1 - mid
+                n_br = _edge(par, energy, mid, g_mid, a, seed_rtol, brackets, n_br)
+                n_br = _edge(par, energy, mid, g_mid, b, seed_rtol, brackets, n_br)
+                calls += 2 * EDGE_BISECTIONS
+                break
+            if om == code_a:
+                a = mid
             else:
-                bad_y = mid
-        if good and (gm > 0.0) != (edge_g > 0.0):
-            lo_y, hi_y, lo_g, hi_g = edge_y, mid, edge_g, gm
-            if lo_y > hi_y:
-                lo_y, hi_y, lo_g, hi_g = hi_y, lo_y, hi_g, lo_g
-            brackets[n_br, 0] = lo_y
-            brackets[n_br, 1] = hi_y
-            brackets[n_br, 2] = lo_g
-            brackets[n_br, 3] = hi_g
-            n_br += 1
+                b = mid
     # dips through zero between scan points
     for i in range(1, n_scan - 1):
         if not (usable[i - 1] and usable[i] and usable[i + 1]):
@@ -353,15 +386,28 @@ def search_running(par, energy, n_scan, rtol, seed_rtol, res_tol, found, stats):
 
 @njit(cache=True)
 def multiplier(par, energy, y, h, rtol):
-    """dP/dy at y by central differences at h and h/2 combined by Richardson extrapolation
-    (error O(h^4)); returns (ok, multiplier, plain central difference at h/2). ok is False if a
-    perturbed step is not a running step."""
+    """dP/dy at y; returns (ok, multiplier, plain central difference at h/2).
+
+    P has a square-root singularity at the touchdown height (the touchdown speed is
+    sqrt(2 g (y - y_td))) but is smooth in u = sqrt(y - y_td): central differences in u at steps
+    hu and hu/2 combined by Richardson extrapolation (error O(hu^4)), hu = h / (2 u) (a step of
+    about h in y) and at most u / 4, then dP/dy = (dP/du) / (2 u). P is smooth wherever the next
+    apex is reached, also when it is below the touchdown height ("fell" there); ok is False if a
+    perturbed step does not reach its next apex."""
+    y_td = par[TOUCHDOWN_HEIGHT]
+    u = math.sqrt(max(y - y_td, 0.0))
+    if u == 0.0:
+        return False, math.nan, math.nan
+    hu = min(h / (2.0 * u), 0.25 * u)
     d = np.empty(2)
     for level in range(2):
-        hh = h if level == 0 else 0.5 * h
-        op, yp, _, _, _, _, _, _, _, _ = running_step(par, energy, y + hh, rtol, rtol)
-        om, ym, _, _, _, _, _, _, _, _ = running_step(par, energy, y - hh, rtol, rtol)
-        if op != OK or om != OK:
+        hh = hu if level == 0 else 0.5 * hu
+        good_p, gp = _residual(par, energy, y_td + (u + hh) ** 2, rtol)
+        good_m, gm = _residual(par, energy, y_td + (u - hh) ** 2, rtol)
+        if not (good_p and good_m):
             return False, math.nan, math.nan
-        d[level] = (yp - ym) / (2.0 * hh)
+        # P(y) = g(y) + y, with y(u) = y_td + u^2
+        p_p = gp + y_td + (u + hh) ** 2
+        p_m = gm + y_td + (u - hh) ** 2
+        d[level] = (p_p - p_m) / (2.0 * hh) / (2.0 * u)
     return True, (4.0 * d[1] - d[0]) / 3.0, d[1]

@@ -1,16 +1,18 @@
 """Stability maps: the periodic-gait search over a grid of two parameters (`stability_map`,
 `stability_map_energy`, `StabilityMap`).
 
-Each cell runs `gaits.gait_rows` (the full search of `find_gaits`, without trajectories). Cells
-are computed in parallel (a process pool by default, any `concurrent.futures.Executor`, or a
-`dask.distributed.Client`), with a progress callback and cancellation.
+Each cell runs the searches of `find_gaits` without trajectories: `analyse_walking_cell`
+(`gaits.gait_rows`) and `analyse_running_cell` (`running.running_gait_rows`), as asked by
+`gaits` ("walking", "running" or "both"). Cells are computed in parallel (a process pool by
+default, any `concurrent.futures.Executor`, or a `dask.distributed.Client`), with a progress
+callback and cancellation.
 
-Classification of a cell (index into `CLASSIFICATIONS`):
-- stable_walking: at least one gait with spectral radius < 1;
-- unstable_walking: gaits exist, none stable;
-- running: no walking gait, no seed state of the search gives a walking step (one touchdown,
-  double support, no flight), and at least one gives a step with a flight phase;
-- no_walking: otherwise (no gait: the walker falls, or walking steps exist but none repeats).
+Classification of a cell (index into `CLASSIFICATIONS`), over the searched kinds:
+- stable_walking: a stable walking gait (spectral radius < 1), no stable running gait;
+- stable_running: a stable running gait, no stable walking gait;
+- both_stable: stable walking and stable running gaits;
+- only_unstable: periodic gaits exist, none stable;
+- none: no periodic gait (the walker falls, reverses, or its steps never repeat).
 """
 
 from __future__ import annotations
@@ -32,11 +34,12 @@ from typing import Any
 import numpy as np
 
 from ._export import save_by_extension
-from .gaits import gait_rows
+from .gaits import GAIT_SELECTIONS, gait_rows
 from .params import WalkerParams, check_finite
+from .running import running_gait_rows
 
-CLASSIFICATIONS = ("stable_walking", "unstable_walking", "no_walking", "running")
-STABLE_WALKING, UNSTABLE_WALKING, NO_WALKING, RUNNING = range(4)
+CLASSIFICATIONS = ("stable_walking", "stable_running", "both_stable", "only_unstable", "none")
+STABLE_WALKING, STABLE_RUNNING, BOTH_STABLE, ONLY_UNSTABLE, NONE = range(5)
 AXES = ("touchdown_angle", "stiffness", "energy")
 UNITS = {"touchdown_angle": "deg", "stiffness": "N/m", "energy": "J"}
 MAX_CELLS = 1_000_000
@@ -44,8 +47,12 @@ MAX_AXIS = 2_000
 CHUNK_CELLS = 25  # cells per task
 ARRAY_FIELDS = (
     "spectral_radius", "n_gaits", "n_stable", "stable_speed", "stable_step_duration",
-    "classification",
+    "running_spectral_radius", "n_running", "n_stable_running", "running_speed",
+    "running_step_duration", "classification",
 )  # fmt: skip
+# per kind: (smallest spectral radius, n gaits, n stable, stable speed, stable step duration)
+KindStats = tuple[float, int, int, float, float]
+NO_GAITS: KindStats = (math.nan, 0, 0, math.nan, math.nan)
 
 
 class MapCancelled(Exception):
@@ -57,10 +64,14 @@ class StabilityMap:
     """The periodic gaits over a grid of two parameters, the third (`fixed_name`) fixed.
 
     x_values (len nx) and y_values (len ny) are the grid of `x_name` and `y_name` (one of
-    "touchdown_angle" (deg), "stiffness" (N/m), "energy" (J)). Arrays are shaped (ny, nx):
-    spectral_radius (smallest over the cell's gaits, NaN if none), n_gaits, n_stable,
-    stable_speed (m/s) and stable_step_duration (s) of the most stable stable gait (NaN if none),
-    classification (int8 index into CLASSIFICATIONS). base_params: the other parameters.
+    "touchdown_angle" (deg), "stiffness" (N/m), "energy" (J)). Arrays are shaped (ny, nx).
+    Walking gaits: spectral_radius (smallest over the cell's walking gaits, NaN if none),
+    n_gaits, n_stable, stable_speed (m/s) and stable_step_duration (s) of the most stable walking
+    gait when it is stable (NaN otherwise). Running gaits, the same: running_spectral_radius,
+    n_running, n_stable_running, running_speed, running_step_duration.
+    classification: int8 index into CLASSIFICATIONS, over the searched kinds. gaits: the kinds
+    searched ("both", "walking" or "running"; the other kind's arrays are NaN / 0).
+    base_params: the other parameters.
     """
 
     x_name: str
@@ -74,8 +85,14 @@ class StabilityMap:
     n_stable: np.ndarray
     stable_speed: np.ndarray
     stable_step_duration: np.ndarray
+    running_spectral_radius: np.ndarray
+    n_running: np.ndarray
+    n_stable_running: np.ndarray
+    running_speed: np.ndarray
+    running_step_duration: np.ndarray
     classification: np.ndarray
     base_params: WalkerParams
+    gaits: str = "both"
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -107,6 +124,7 @@ class StabilityMap:
             "fixed_unit": UNITS[self.fixed_name],
             "base_params": base,
             "classifications": list(CLASSIFICATIONS),
+            "gaits": self.gaits,
         }
         for name in ARRAY_FIELDS:
             out[name] = clean(getattr(self, name))
@@ -159,32 +177,68 @@ def _cell_text(v: float) -> str:
 # ----- one cell ------------------------------------------------------------------------------
 
 
-def analyse_cell(params: WalkerParams) -> tuple[float, int, int, float, float, int]:
-    """(smallest spectral radius, n gaits, n stable, stable speed, stable step duration,
-    classification) of one parameter set."""
-    rows, stats = gait_rows(params)
+def _kind_stats(rows) -> KindStats:
+    """KindStats of one kind's gait rows (anything with spectral_radius, step_length,
+    step_duration)."""
     if not rows:
-        flights, walking = stats[1], stats[3]
-        cls = RUNNING if walking == 0 and flights > 0 else NO_WALKING
-        return math.nan, 0, 0, math.nan, math.nan, cls
-    radii = [r.spectral_radius for r in rows]
-    best = int(np.argmin(radii))
-    stable = [r for r in rows if r.spectral_radius < 1.0]
-    if stable:
-        r = rows[best]
-        speed, duration, cls = r.step_length / r.step_duration, r.step_duration, STABLE_WALKING
-    else:
-        speed, duration, cls = math.nan, math.nan, UNSTABLE_WALKING
-    return float(radii[best]), len(rows), len(stable), speed, duration, cls
+        return NO_GAITS
+    best = min(rows, key=lambda r: r.spectral_radius)
+    n_stable = sum(r.spectral_radius < 1.0 for r in rows)
+    radius = float(best.spectral_radius)
+    if radius < 1.0:
+        return (
+            radius,
+            len(rows),
+            n_stable,
+            best.step_length / best.step_duration,
+            best.step_duration,
+        )
+    return radius, len(rows), n_stable, math.nan, math.nan
 
 
-def _run_chunk(base: dict, names: tuple[str, str], cells: list[tuple[int, float, float]]):
-    """Worker: analyse the cells [(flat index, x value, y value)] -> (indices, results)."""
+def analyse_walking_cell(params: WalkerParams) -> KindStats:
+    """(smallest spectral radius, n gaits, n stable, stable speed, stable step duration) of the
+    walking gaits at one parameter set."""
+    rows, _ = gait_rows(params)
+    return _kind_stats(rows)
+
+
+def analyse_running_cell(params: WalkerParams) -> KindStats:
+    """The same for the running gaits (`running.running_gait_rows`)."""
+    rows, _ = running_gait_rows(params)
+    return _kind_stats(rows)
+
+
+def classify(walking: KindStats, running: KindStats) -> int:
+    """Index into CLASSIFICATIONS of a cell with these walking and running statistics."""
+    stable_w, stable_r = walking[2] > 0, running[2] > 0
+    if stable_w and stable_r:
+        return BOTH_STABLE
+    if stable_w:
+        return STABLE_WALKING
+    if stable_r:
+        return STABLE_RUNNING
+    return ONLY_UNSTABLE if walking[1] + running[1] > 0 else NONE
+
+
+def analyse_cell(params: WalkerParams, gaits: str = "both") -> tuple[KindStats, KindStats, int]:
+    """(walking stats, running stats, classification) of one parameter set; the kinds not in
+    `gaits` are not searched (NO_GAITS)."""
+    walking = analyse_walking_cell(params) if gaits in ("both", "walking") else NO_GAITS
+    running = analyse_running_cell(params) if gaits in ("both", "running") else NO_GAITS
+    return walking, running, classify(walking, running)
+
+
+def _run_chunk(
+    base: dict, names: tuple[str, str], cells: list[tuple[int, float, float]], gaits: str = "both"
+):
+    """Worker: analyse the cells [(flat index, x value, y value)] -> [(index, walking stats,
+    running stats, classification)]."""
     template = WalkerParams(**base)
     out = []
     for flat, xv, yv in cells:
         params = template.replace(**{names[0]: xv, names[1]: yv})
-        out.append((flat, *analyse_cell(params)))
+        out.append((flat, *analyse_cell(params, gaits)))
     return out
 
 
@@ -252,7 +306,7 @@ def _is_dask_client(executor: Any) -> bool:
 
 def _compute(
     base: WalkerParams, x_name: str, y_name: str, xs: np.ndarray, ys: np.ndarray,
-    executor, workers, progress, cancel,
+    executor, workers, progress, cancel, gaits: str = "both",
 ) -> dict[str, np.ndarray]:  # fmt: skip
     nx, ny = len(xs), len(ys)
     total = nx * ny
@@ -264,22 +318,23 @@ def _compute(
         "gravity": base.gravity,
     }  # fmt: skip
     names = (x_name, y_name)
-    results = {
-        "spectral_radius": np.full(total, np.nan),
-        "n_gaits": np.zeros(total, dtype=np.int16),
-        "n_stable": np.zeros(total, dtype=np.int16),
-        "stable_speed": np.full(total, np.nan),
-        "stable_step_duration": np.full(total, np.nan),
-        "classification": np.zeros(total, dtype=np.int8),
-    }
+    kind_fields = (
+        ("spectral_radius", "n_gaits", "n_stable", "stable_speed", "stable_step_duration"),
+        ("running_spectral_radius", "n_running", "n_stable_running", "running_speed",
+         "running_step_duration"),
+    )  # fmt: skip
+    results: dict[str, np.ndarray] = {}
+    for fields in kind_fields:
+        for name in fields:
+            counts = name.startswith("n_")
+            results[name] = np.zeros(total, np.int16) if counts else np.full(total, np.nan)
+    results["classification"] = np.zeros(total, dtype=np.int8)
 
     def store(chunk_result) -> None:
-        for flat, radius, n, n_st, speed, duration, cls in chunk_result:
-            results["spectral_radius"][flat] = radius
-            results["n_gaits"][flat] = n
-            results["n_stable"][flat] = n_st
-            results["stable_speed"][flat] = speed
-            results["stable_step_duration"][flat] = duration
+        for flat, walking, running, cls in chunk_result:
+            for fields, stats in zip(kind_fields, (walking, running), strict=True):
+                for name, value in zip(fields, stats, strict=True):
+                    results[name][flat] = value
             results["classification"][flat] = cls
 
     def cancelled() -> bool:
@@ -293,14 +348,16 @@ def _compute(
         n_workers = max(1, min(int(n_workers), len(chunks)))
         context = _pool_context()
         if context.get_start_method() == "fork":
-            gait_rows(base)  # compile (or load) the kernels once; the workers inherit them
+            analyse_cell(base, gaits)  # compile (or load) the kernels once; workers inherit them
         executor = cf.ProcessPoolExecutor(
             max_workers=n_workers, mp_context=context, initializer=_worker_init
         )
     done_cells = 0
     try:
         if _is_dask_client(executor):
-            futures = [executor.submit(_run_chunk, base_dict, names, c, pure=False) for c in chunks]
+            futures = [
+                executor.submit(_run_chunk, base_dict, names, c, gaits, pure=False) for c in chunks
+            ]
             pending = list(futures)
             while pending:
                 if cancelled():
@@ -318,7 +375,7 @@ def _compute(
                     if progress is not None:
                         progress(done_cells, total)
         else:
-            futures = [executor.submit(_run_chunk, base_dict, names, c) for c in chunks]
+            futures = [executor.submit(_run_chunk, base_dict, names, c, gaits) for c in chunks]
             pending = set(futures)
             while pending:
                 if cancelled():
@@ -340,7 +397,7 @@ def _compute(
 
 def _map(
     x_name: str, x_values, y_name: str, y_values, fixed_name: str, fixed_value: float,
-    base_params, executor, workers, progress, cancel,
+    base_params, executor, workers, progress, cancel, gaits,
 ) -> StabilityMap:  # fmt: skip
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
                                 or workers < 1):  # fmt: skip
@@ -349,14 +406,16 @@ def _map(
         raise ValueError("progress must be callable(done_cells, total_cells) or None")
     if cancel is not None and not hasattr(cancel, "is_set"):
         raise ValueError("cancel must have is_set() (e.g. a threading.Event) or be None")
+    if not isinstance(gaits, str) or gaits not in GAIT_SELECTIONS:
+        raise ValueError(f"gaits = {gaits!r} is not known: use one of {', '.join(GAIT_SELECTIONS)}")
     base, xs, ys = _grid(x_name, x_values, y_name, y_values, fixed_name, fixed_value,
                          base_params)  # fmt: skip
-    arrays = _compute(base, x_name, y_name, xs, ys, executor, workers, progress, cancel)
+    arrays = _compute(base, x_name, y_name, xs, ys, executor, workers, progress, cancel, gaits)
     for a in (xs, ys, *arrays.values()):
         a.setflags(write=False)
     return StabilityMap(
         x_name=x_name, y_name=y_name, x_values=xs, y_values=ys, fixed_name=fixed_name,
-        fixed_value=float(getattr(base, fixed_name)), base_params=base, **arrays,
+        fixed_value=float(getattr(base, fixed_name)), base_params=base, gaits=gaits, **arrays,
     )  # fmt: skip
 
 
@@ -370,9 +429,12 @@ def stability_map(
     workers: int | None = None,
     progress: Callable[[int, int], None] | None = None,
     cancel: Any = None,
+    gaits: str = "both",
 ) -> StabilityMap:
     """The periodic gaits over a grid of touchdown angle (x, deg) and stiffness (y, N/m) at a
     fixed energy (J).
+
+    gaits: the kinds searched in each cell, "both" (default), "walking" or "running".
 
     executor: a concurrent.futures.Executor or a dask.distributed.Client (default: a process
     pool of `workers` processes, default one per core). progress(done_cells, total_cells) is
@@ -380,7 +442,7 @@ def stability_map(
     work is cancelled and MapCancelled is raised.
     """
     return _map("touchdown_angle", touchdown_angles, "stiffness", stiffnesses, "energy", energy,
-                base_params, executor, workers, progress, cancel)  # fmt: skip
+                base_params, executor, workers, progress, cancel, gaits)  # fmt: skip
 
 
 def stability_map_energy(
@@ -393,8 +455,9 @@ def stability_map_energy(
     workers: int | None = None,
     progress: Callable[[int, int], None] | None = None,
     cancel: Any = None,
+    gaits: str = "both",
 ) -> StabilityMap:
     """Like `stability_map`, over touchdown angle (x, deg) and energy (y, J) at a fixed
     stiffness (N/m)."""
     return _map("touchdown_angle", touchdown_angles, "energy", energies, "stiffness", stiffness,
-                base_params, executor, workers, progress, cancel)  # fmt: skip
+                base_params, executor, workers, progress, cancel, gaits)  # fmt: skip

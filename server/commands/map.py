@@ -152,11 +152,14 @@ def write(result, path: Path) -> None:
         result.save(path)
 
 
+_KIND_WORDS = {"both": "walking and running", "walking": "walking", "running": "running"}
+
+
 def _title(result) -> str:
     unit = {"energy": "J", "stiffness": "N/m", "touchdown_angle": "deg"}[result.fixed_name]
     return (
-        f"Smallest spectral radius of the periodic walking gaits at {result.fixed_name} = "
-        f"{result.fixed_value:g} {unit} (stable cells: radius < 1)"
+        f"Periodic {_KIND_WORDS[result.gaits]} gaits at {result.fixed_name} = "
+        f"{result.fixed_value:g} {unit}: smallest spectral radius (stable: radius < 1)"
     )
 
 
@@ -172,46 +175,58 @@ def write_html(result, path: Path) -> None:
 
 
 def write_png(result, path: Path) -> None:
-    """Heat map of the spectral radius (clipped at 2), stable cells dotted, the radius = 1
-    contour, cells without gaits grey (no walking) or hatched (running)."""
+    """Both kinds of gait: the walking gaits' smallest spectral radius (viridis, clipped at 2),
+    where there is no walking gait the running gaits' (oranges), stable walking cells dotted,
+    stable running cells hatched, the radius = 1 contour of each kind, no gait grey."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.patches import Patch
 
     scale = {"stiffness": 1e-3}
     labels = {"touchdown_angle": "touchdown angle (deg)", "stiffness": "stiffness (kN/m)",
               "energy": "energy (J)"}  # fmt: skip
     x = result.x_values * scale.get(result.x_name, 1.0)
     y = result.y_values * scale.get(result.y_name, 1.0)
-    rho = np.asarray(result.spectral_radius, dtype=float)
-    cls = np.asarray(result.classification)
-    fig, ax = plt.subplots(figsize=(7.5, 5.5), dpi=130)
-    ax.set_facecolor("#d9d9d9")  # no walking gait
-    running = np.where(cls == CLASSIFICATIONS.index("running"), 1.0, np.nan)
-    if np.isfinite(running).any():
-        ax.pcolormesh(x, y, running, shading="nearest", cmap="Oranges", vmin=0, vmax=3)
-    mesh = ax.pcolormesh(x, y, np.minimum(rho, 2.0), shading="nearest", cmap="viridis_r",
-                         vmin=0.0, vmax=2.0)  # fmt: skip
-    fig.colorbar(mesh, ax=ax, label="smallest spectral radius (clipped at 2)")
-    if np.isfinite(rho).sum() > 3 and len(x) > 1 and len(y) > 1:
-        ax.contour(x, y, np.nan_to_num(rho, nan=3.0), levels=[1.0], colors="#d62728",
-                   linewidths=1.5)  # fmt: skip
-    sy, sx = np.nonzero(result.n_stable > 0)
-    ax.scatter(x[sx], y[sy], s=max(1.0, 2000.0 / cls.size), c="white", marker=".",
-               linewidths=0, label="stable gait")  # fmt: skip
+    rho_w = np.asarray(result.spectral_radius, dtype=float)
+    rho_r = np.asarray(result.running_spectral_radius, dtype=float)
+    fig, ax = plt.subplots(figsize=(8.5, 5.8), dpi=130)
+    ax.set_facecolor("#d9d9d9")  # no periodic gait
+    run_only = np.where(np.isnan(rho_w), rho_r, np.nan)
+    if np.isfinite(run_only).any():
+        mesh_r = ax.pcolormesh(x, y, np.minimum(run_only, 2.0), shading="nearest",
+                               cmap="Oranges_r", vmin=0.0, vmax=2.0)  # fmt: skip
+        fig.colorbar(mesh_r, ax=ax, pad=0.01, label="running only: smallest spectral radius")
+    if np.isfinite(rho_w).any():
+        mesh = ax.pcolormesh(x, y, np.minimum(rho_w, 2.0), shading="nearest", cmap="viridis_r",
+                             vmin=0.0, vmax=2.0)  # fmt: skip
+        fig.colorbar(mesh, ax=ax, pad=0.01, label="walking: smallest spectral radius")
+    big = len(x) > 1 and len(y) > 1
+    for rho, colour, style in ((rho_w, "#d62728", "solid"), (rho_r, "#1f3fbf", "dashed")):
+        if big and np.isfinite(rho).sum() > 3:
+            ax.contour(x, y, np.nan_to_num(rho, nan=3.0), levels=[1.0], colors=colour,
+                       linewidths=1.3, linestyles=style)  # fmt: skip
+    stable_r = (np.asarray(result.n_stable_running) > 0).astype(float)
+    if big and stable_r.any():
+        ax.contourf(x, y, stable_r, levels=[0.5, 1.5], colors="none", hatches=["////"])
+    elif stable_r.any():
+        sy, sx = np.nonzero(stable_r)
+        ax.scatter(x[sx], y[sy], c="none", edgecolors="k", marker="s", s=30)
+    sy, sx = np.nonzero(np.asarray(result.n_stable) > 0)
+    ax.scatter(x[sx], y[sy], s=max(1.0, 2000.0 / stable_r.size), c="white", marker=".",
+               linewidths=0)  # fmt: skip
     ax.set_xlabel(labels[result.x_name])
     ax.set_ylabel(labels[result.y_name])
     ax.set_title(_title(result), fontsize=9)
-    from matplotlib.patches import Patch
-
     handles = [
-        plt.Line2D([], [], color="white", marker=".", ls="", mec="k", label="stable gait"),
-        plt.Line2D([], [], color="#d62728", label="radius = 1"),
-        Patch(color="#d9d9d9", label="no walking gait"),
-        Patch(color=plt.get_cmap("Oranges")(1 / 3), label="running (no walking step)"),
+        plt.Line2D([], [], color="white", marker=".", ls="", mec="k", label="stable walking"),
+        Patch(facecolor="none", edgecolor="k", hatch="////", label="stable running"),
+        plt.Line2D([], [], color="#d62728", label="walking radius = 1"),
+        plt.Line2D([], [], color="#1f3fbf", ls="--", label="running radius = 1"),
+        Patch(color="#d9d9d9", label="no periodic gait"),
     ]
-    ax.legend(handles=handles, loc="upper right", fontsize=7, framealpha=0.8)
+    ax.legend(handles=handles, loc="upper right", fontsize=7, framealpha=0.85)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
