@@ -2,8 +2,10 @@
 
 Times, in one run:
 1. one `return_map` call and one `find_gaits` call (assignment parameters);
-2. a 100 x 100 (touchdown angle, stiffness) stability map at E = 816 J with the full gait search
-   in every cell (process pool, one worker per core);
+2. a 100 x 100 (touchdown angle, stiffness) stability map at E = 816 J with the full walking gait
+   search in every cell (process pool, one worker per core), then the same map with both kinds
+   (walking and running searches, the default), and their ratio; the running search alone per
+   cell (`running_gait_rows`);
 3. a 10 x 10 sub-grid of the same map (every 10th cell) through the SAME search source
    (`walker_core._gait_kernels.bind`) driven by a scipy `solve_ivp` step map (DOP853,
    rtol = atol = 1e-10, terminal events; `benchmarks/_scipy_step.py`), in a process pool of the
@@ -34,6 +36,8 @@ from walker_core import WalkerParams, find_gaits, return_map, stability_map  # n
 from walker_core import _gait_kernels as gk  # noqa: E402
 from walker_core import gaits as gaits_module  # noqa: E402
 from walker_core.gaits import eigenvalues_of, gait_rows  # noqa: E402
+from walker_core.running import running_gait_rows  # noqa: E402
+from walker_core.stability_map import CLASSIFICATIONS  # noqa: E402
 
 ENERGY = 816.0
 SCIPY_RESIDUAL_TOLERANCE = 1e-9  # the scipy map is accurate to ~1e-10: Newton stops at 1e-9
@@ -115,23 +119,39 @@ def main() -> None:
     t_scipy_call = median_time(lambda: scipy_vlo_step(p.as_array(), p.energy, 0.97, 0.0), 20)
     t_find = median_time(lambda: find_gaits(p), 10)
     t_search = median_time(lambda: gait_rows(p), 10)
+    classic = WalkerParams(touchdown_angle=68.0, stiffness=20_000.0, energy=1784.8)
+    t_run_816 = median_time(lambda: running_gait_rows(p.replace(energy=ENERGY)), 50)
+    t_run_classic = median_time(lambda: running_gait_rows(classic), 50)
     print(f"return_map (one VLO step, rtol 1e-12):        {1e6 * t_map_call:9.1f} us")
     print(f"scipy solve_ivp step map (DOP853, 1e-10):     {1e6 * t_scipy_call:9.1f} us  "
           f"({t_scipy_call / t_map_call:.0f}x)")  # fmt: skip
     print(f"find_gaits (assignment, with trajectories):   {1e3 * t_find:9.2f} ms")
     print(f"gait search only (gait_rows):                 {1e3 * t_search:9.2f} ms")
+    print(f"running search only (running_gait_rows), 68 deg, 10 kN/m, 816 J: "
+          f"{1e3 * t_run_816:.3f} ms; classic case: {1e3 * t_run_classic:.3f} ms")  # fmt: skip
 
     t0 = time.perf_counter()
     c0 = cpu_seconds()
-    m = stability_map(ENERGY, angles, stiffnesses, workers=workers)
+    m = stability_map(ENERGY, angles, stiffnesses, workers=workers, gaits="walking")
     t_map = time.perf_counter() - t0
     cpu = cpu_seconds() - c0
     cells = n * n
-    print(f"stability map {n} x {n} at E = {ENERGY:g} J:          {t_map:9.2f} s wall, "
+    print(f"stability map {n} x {n} at E = {ENERGY:g} J, walking: {t_map:9.2f} s wall, "
           f"{1e3 * t_map / cells * workers:.2f} ms per cell per worker, "
           f"CPU {cpu:.1f} s ({1e3 * cpu / cells:.2f} ms per cell)")  # fmt: skip
-    counts = np.bincount(m.classification.ravel(), minlength=4)
-    print(f"   classification counts (stable, unstable, no walking, running): {counts.tolist()}")
+    t0 = time.perf_counter()
+    c0 = cpu_seconds()
+    m_both = stability_map(ENERGY, angles, stiffnesses, workers=workers, gaits="both")
+    t_both = time.perf_counter() - t0
+    cpu_both = cpu_seconds() - c0
+    print(f"the same map, walking and running:           {t_both:9.2f} s wall, "
+          f"CPU {cpu_both:.1f} s ({1e3 * cpu_both / cells:.2f} ms per cell); ratio both / "
+          f"walking {t_both / t_map:.3f} wall, {cpu_both / cpu:.3f} CPU")  # fmt: skip
+    for name, mm in (("walking", m), ("both", m_both)):
+        counts = np.bincount(mm.classification.ravel(), minlength=len(CLASSIFICATIONS))
+        print(f"   classes ({name}): " + ", ".join(
+            f"{c} {k}" for c, k in zip(CLASSIFICATIONS, counts.tolist(), strict=True)))  # fmt: skip
+    assert np.array_equal(m.spectral_radius, m_both.spectral_radius, equal_nan=True)
 
     step = n // sub
     idx = [(i, j) for i in range(0, n, step)[:sub] for j in range(0, n, step)[:sub]]
