@@ -3,9 +3,9 @@
 Times, in one run:
 1. one `return_map` call and one `find_gaits` call (assignment parameters);
 2. a 100 x 100 (touchdown angle, stiffness) stability map at E = 816 J with the full walking gait
-   search in every cell (process pool, one worker per core), then the same map with both kinds
-   (walking and running searches, the default), and their ratio; the running search alone per
-   cell (`running_gait_rows`);
+   search in every cell (process pool, one worker per core) and the same map with both kinds
+   (walking and running searches, the default), in the order walking, both, both, walking, and
+   the ratio of their sums; the running search alone per cell (`running_gait_rows`);
 3. a 10 x 10 sub-grid of the same map (every 10th cell) through the SAME search source
    (`walker_core._gait_kernels.bind`) driven by a scipy `solve_ivp` step map (DOP853,
    rtol = atol = 1e-10, terminal events; `benchmarks/_scipy_step.py`), in a process pool of the
@@ -130,23 +130,28 @@ def main() -> None:
     print(f"running search only (running_gait_rows), 68 deg, 10 kN/m, 816 J: "
           f"{1e3 * t_run_816:.3f} ms; classic case: {1e3 * t_run_classic:.3f} ms")  # fmt: skip
 
-    t0 = time.perf_counter()
-    c0 = cpu_seconds()
-    m = stability_map(ENERGY, angles, stiffnesses, workers=workers, gaits="walking")
-    t_map = time.perf_counter() - t0
-    cpu = cpu_seconds() - c0
+    def timed_map(gaits: str):
+        t0 = time.perf_counter()
+        c0 = cpu_seconds()
+        result = stability_map(ENERGY, angles, stiffnesses, workers=workers, gaits=gaits)
+        return result, time.perf_counter() - t0, cpu_seconds() - c0
+
+    # walking, both, both, walking: a load that drifts during the run affects both kinds alike
+    m, t_map, cpu = timed_map("walking")
+    m_both, t_both, cpu_both = timed_map("both")
+    _, t_both_2, cpu_both_2 = timed_map("both")
+    _, t_map_2, cpu_2 = timed_map("walking")
     cells = n * n
     print(f"stability map {n} x {n} at E = {ENERGY:g} J, walking: {t_map:9.2f} s wall, "
           f"{1e3 * t_map / cells * workers:.2f} ms per cell per worker, "
-          f"CPU {cpu:.1f} s ({1e3 * cpu / cells:.2f} ms per cell)")  # fmt: skip
-    t0 = time.perf_counter()
-    c0 = cpu_seconds()
-    m_both = stability_map(ENERGY, angles, stiffnesses, workers=workers, gaits="both")
-    t_both = time.perf_counter() - t0
-    cpu_both = cpu_seconds() - c0
+          f"CPU {cpu:.1f} s ({1e3 * cpu / cells:.2f} ms per cell); again {t_map_2:.2f} s wall, "
+          f"CPU {cpu_2:.1f} s")  # fmt: skip
     print(f"the same map, walking and running:           {t_both:9.2f} s wall, "
-          f"CPU {cpu_both:.1f} s ({1e3 * cpu_both / cells:.2f} ms per cell); ratio both / "
-          f"walking {t_both / t_map:.3f} wall, {cpu_both / cpu:.3f} CPU")  # fmt: skip
+          f"CPU {cpu_both:.1f} s ({1e3 * cpu_both / cells:.2f} ms per cell); again "
+          f"{t_both_2:.2f} s wall, CPU {cpu_both_2:.1f} s")  # fmt: skip
+    print(f"ratio both / walking (sums of the two runs each): "
+          f"{(t_both + t_both_2) / (t_map + t_map_2):.3f} wall, "
+          f"{(cpu_both + cpu_both_2) / (cpu + cpu_2):.3f} CPU")  # fmt: skip
     for name, mm in (("walking", m), ("both", m_both)):
         counts = np.bincount(mm.classification.ravel(), minlength=len(CLASSIFICATIONS))
         print(f"   classes ({name}): " + ", ".join(

@@ -13,8 +13,9 @@ values are numpy arrays (encode with orjson's OPT_SERIALIZE_NUMPY or plotly.io; 
   time (leg 1 red, leg 2 black, as in the assignment's Figure 3);
 - "fig4": forward speed dx(t) with its mean and maximum marked;
 - "fig5" / "fig6": total horizontal / vertical spring force over time;
-- "fig7": phase plot dy against y, the limit cycle highlighted and the periodic gait's VLO
-  point marked (from `gaits` and `convergence` when given, otherwise the run's last step);
+- "fig7": phase plot dy against y, the limit cycle highlighted and the periodic gaits' section
+  points marked (VLO for walking, the flight apex for running; from `gaits` and `convergence`
+  when given, otherwise the run's last step);
 - "fig8": kinetic, potential (gravitational + spring) and total energy over time;
 - "fig9": deviation of kinetic and potential energy from their means over one step (the run's
   last complete step, touchdown to touchdown).
@@ -27,9 +28,14 @@ Every layout carries `meta.cursor`: how a time cursor is drawn on that figure, a
 `{"axis": "x2", "kind": "time" | "position"}` ("position": the axis is the mass's x in m);
 "fig7" has `{"kind": "phase"}` (a moving (y, dy) point). The dashboard reads it; others ignore it.
 
-`stability_map_figure` draws a heat map of the smallest spectral radius over the map's plane
-(touchdown angle x stiffness in kN/m, or x energy), the stable cells (radius < 1) shaded green
-and outlined, and `marker=(x, y)` (same units as the axes) as a star.
+`stability_map_figure` draws, over the map's plane (touchdown angle x stiffness in kN/m, or x
+energy), a heat map of the walking gaits' smallest spectral radius (Viridis) with the stable
+walking cells (radius < 1) shaded green and outlined; when the map has running gaits
+(`running_spectral_radius`), a second heat map (Oranges, its own colour bar) of the running
+gaits' smallest radius in the cells without a walking gait, the stable running cells marked
+with black crosses (in every cell, also over walking colours) and the running radius = 1
+contour dashed blue; and `marker=(x, y)` (same units as the axes) as a star. Legend entries
+name each layer.
 """
 
 from __future__ import annotations
@@ -319,7 +325,8 @@ def _fig7(traj, s, gaits, convergence, note: str) -> dict:
                 "x": [float(g.y)],
                 "y": [float(g.dy)],
                 "name": (
-                    f"VLO of gait {k + 1}: rho = {float(g.spectral_radius):.3f}"
+                    ("apex of running" if getattr(g, "kind", "walking") == "running" else "VLO of")
+                    + f" gait {k + 1}: rho = {float(g.spectral_radius):.3f}"
                     + (" (stable)" if g.stable else " (unstable)")
                 ),
                 "marker": {
@@ -406,19 +413,80 @@ def _map_axis(m, which: str) -> tuple[np.ndarray, str, float]:
     return values, name, 1.0
 
 
+def _map_array(m, name: str, shape: tuple[int, int]) -> np.ndarray | None:
+    """m.<name> as a float array shaped (len(y), len(x)) for plotly, or None if absent."""
+    value = getattr(m, name, None)
+    if value is None:
+        return None
+    a = np.asarray(value, dtype=float)
+    if a.shape == shape[::-1] and a.shape != shape:
+        a = a.T  # stored [x, y]: plotly wants z[row = y][column = x]
+    return a
+
+
+def _running_traces(x, y, rho_r, rho_w, x_label, y_label) -> list[dict]:
+    """Running layers: radius where there is no walking gait, stable running cells, radius = 1."""
+    only = np.where(np.isnan(rho_w), rho_r, np.nan)
+    yy, xx = np.nonzero(np.isfinite(rho_r) & (rho_r < 1.0))
+    traces = [
+        {
+            "type": "heatmap",
+            "x": x,
+            "y": y,
+            "z": np.minimum(only, 2.0),
+            "zmin": 0.0,
+            "zmax": 2.0,
+            "colorscale": "Oranges",
+            "reversescale": True,
+            "name": "running only: spectral radius",
+            "colorbar": {"title": {"text": "running rho"}, "len": 0.9, "x": 1.12},
+            "customdata": rho_r,
+            "hovertemplate": f"{x_label} %{{x}}<br>{y_label} %{{y}}<br>"
+            "running rho %{customdata:.3f}<extra></extra>",
+        },
+        {
+            "type": "scatter",
+            "mode": "markers",
+            "x": np.asarray(x)[xx],
+            "y": np.asarray(y)[yy],
+            "name": "stable running (x)",
+            "hoverinfo": "skip",
+            "marker": {"symbol": "x-thin", "size": 7, "line": {"width": 1.2, "color": "#000"}},
+        },
+    ]
+    if np.isfinite(rho_r).sum() > 3:
+        traces.append(
+            {
+                "type": "contour",
+                "x": x,
+                "y": y,
+                "z": rho_r,
+                "showscale": False,
+                "contours": {"start": 1.0, "end": 1.0, "size": 1.0, "coloring": "none"},
+                "line": {"color": "#1f3fbf", "width": 2.0, "dash": "dash"},
+                "name": "running rho = 1",
+                "hoverinfo": "skip",
+            }
+        )
+    return traces
+
+
 def stability_map_figure(stability_map, marker: Sequence[float] | None = None) -> dict:
-    """Heat map of the spectral radius over the map's plane, stable cells marked (module doc)."""
+    """Heat map of the spectral radius over the map's plane, walking and running, stable cells
+    marked (module doc)."""
     m = stability_map
     x, x_label, _ = _map_axis(m, "x")
     y, y_label, _ = _map_axis(m, "y")
-    rho = np.asarray(m.spectral_radius, dtype=float)
-    if rho.shape == (len(x), len(y)) and rho.shape != (len(y), len(x)):
-        rho = rho.T  # stored [x, y]: plotly wants z[row = y][column = x]
+    shape = (len(y), len(x))
+    rho = _map_array(m, "spectral_radius", shape)
+    rho_r = _map_array(m, "running_spectral_radius", shape)
+    has_running = rho_r is not None and np.isfinite(rho_r).any()
     stable = np.where(np.isfinite(rho) & (rho < 1.0), 1.0, np.nan)
     energy = getattr(m, "energy", None)
     if energy is None and getattr(m, "fixed_name", None) == "energy":
         energy = getattr(m, "fixed_value", None)
-    title = "Stability map: smallest spectral radius of the periodic walking gaits"
+    kinds = "walking and running" if rho_r is not None else "walking"
+    title = f"Stability map: smallest spectral radius of the periodic {kinds} gaits"
     if energy is not None and np.isscalar(energy):
         title += f" at E = {float(energy):g} J"
     data = [
@@ -431,8 +499,11 @@ def stability_map_figure(stability_map, marker: Sequence[float] | None = None) -
             "zmax": 2.0,
             "colorscale": "Viridis",
             "reversescale": True,
-            "name": "spectral radius",
-            "colorbar": {"title": {"text": "rho (clipped at 2)"}, "len": 0.9},
+            "name": "walking: spectral radius",
+            "colorbar": {
+                "title": {"text": "walking rho" if has_running else "rho (clipped at 2)"},
+                "len": 0.9,
+            },  # fmt: skip
             "customdata": rho,
             "hovertemplate": f"{x_label} %{{x}}<br>{y_label} %{{y}}<br>"
             "rho %{customdata:.3f}<extra></extra>",
@@ -446,7 +517,7 @@ def stability_map_figure(stability_map, marker: Sequence[float] | None = None) -
             "zmax": 1,
             "colorscale": [[0, "rgba(44,160,44,0.55)"], [1, "rgba(44,160,44,0.55)"]],
             "showscale": False,
-            "name": "stable (rho < 1)",
+            "name": "stable walking (rho < 1)",
             "hoverinfo": "skip",
         },
         {
@@ -457,10 +528,12 @@ def stability_map_figure(stability_map, marker: Sequence[float] | None = None) -
             "showscale": False,
             "contours": {"start": 1.0, "end": 1.0, "size": 1.0, "coloring": "none"},
             "line": {"color": "#1a7f1a", "width": 2.5},
-            "name": "rho = 1",
+            "name": "walking rho = 1",
             "hoverinfo": "skip",
         },
     ]
+    if has_running:
+        data += _running_traces(x, y, rho_r, rho, x_label, y_label)
     if marker is not None:
         data.append(
             {
@@ -477,11 +550,18 @@ def stability_map_figure(stability_map, marker: Sequence[float] | None = None) -
                 },
             }
         )
+    stable_r = np.zeros(shape, bool) if rho_r is None else np.isfinite(rho_r) & (rho_r < 1.0)
+    stable_w = np.isfinite(stable)
     layout = _base_layout(
         title,
         xaxis=_axis(x_label),
         yaxis=_axis(y_label),
         showlegend=True,
-        meta={"stable_cells": int(np.isfinite(stable).sum()), "cells": int(rho.size)},
+        meta={
+            "stable_cells": int((stable_w | stable_r).sum()),
+            "stable_walking_cells": int(stable_w.sum()),
+            "stable_running_cells": int(stable_r.sum()),
+            "cells": int(rho.size),
+        },
     )
     return {"data": data, "layout": layout}

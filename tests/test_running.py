@@ -271,8 +271,8 @@ def test_forward_simulation_leaves_an_unstable_gait(classic):
 @pytest.mark.parametrize(
     "alpha,k,energy",
     [(68.0, 20_000.0, 1784.8), (60.0, 15_000.0, 2200.0), (76.4351, 6847.2, 2040.41),
-     (66.35, 20_000.0, 1784.8), (75.5, 5_000.0, 816.0), (63.0378878827, 10651.4164931, 1734.10164832),
-     (79.518938, 5549.917115, 2363.602772)],
+     (66.35, 20_000.0, 1784.8), (75.5, 5_000.0, 816.0),
+     (63.0378878827, 10651.4164931, 1734.10164832), (79.518938, 5549.917115, 2363.602772)],
 )  # fmt: skip
 def test_search_finds_every_fixed_point_of_a_dense_scan(alpha, k, energy):
     """Brute force: 20,000 heights uniform over the admissible range, every sign change of

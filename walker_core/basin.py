@@ -98,6 +98,11 @@ def basin_of_attraction(
         raise ValueError(f"params must be a WalkerParams, got {type(params).__name__}")
     if not isinstance(gait, PeriodicGait):
         raise ValueError(f"gait must be a PeriodicGait, got {type(gait).__name__}")
+    if gait.kind != "walking":
+        raise ValueError(
+            f"gait.kind = {gait.kind!r}: the basin is computed on the VLO section of a walking "
+            "gait (a running gait's map is 1-D: iterate walker_core.running_return_map)"
+        )
     y_radius = check_finite("y_radius", y_radius)
     dy_radius = check_finite("dy_radius", dy_radius)
     tolerance = check_finite("tolerance", tolerance)

@@ -26,7 +26,7 @@ def run_gaits(req: GaitsRequest) -> dict[str, Any]:
     """find_gaits (and gait_of for the default-start run) -> the GaitsResponse body. A default
     start that does not fit these parameters leaves `convergence` null, with the reason."""
     params = WalkerParams(**req.params_dict())
-    gaits = walker_core.find_gaits(params)
+    gaits = walker_core.find_gaits(params, kind=req.kind)
     out: dict[str, Any] = {
         "params": asdict(params),
         "gaits": [g.to_dict(include_trajectory=req.include_trajectory) for g in gaits],
@@ -58,8 +58,9 @@ def _cached_gaits(rt: Runtime, req: GaitsRequest) -> bytes:
 
 @router.post("/gaits", response_model=GaitsResponse, tags=["gaits"], responses=VALIDATION_ERRORS)
 async def gaits_route(body: GaitsRequest, request: Request) -> Response:
-    """The periodic gaits (fixed points of the step map from VLO to VLO) at these parameters,
-    with their eigenvalues and stability; optionally which one the default start converges to."""
+    """The periodic gaits at these parameters, walking (fixed points of the step map from VLO to
+    VLO) and running (of the map from flight apex to flight apex), with their multipliers and
+    stability; optionally which one the default start converges to."""
     rt = runtime(request.app)
     content = await rt.run(_cached_gaits, rt, body)
     return Response(content, media_type="application/json")

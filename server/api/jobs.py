@@ -113,12 +113,12 @@ def run_map(request: StabilityMapRequest, executor: Executor, progress, cancel) 
     if request.kind == "angle_stiffness":
         result = walker_core.stability_map(
             request.energy, angles, request.stiffnesses.values(), base_params=base,
-            executor=executor, progress=progress, cancel=cancel,
+            executor=executor, progress=progress, cancel=cancel, gaits=request.gaits,
         )  # fmt: skip
     else:
         result = walker_core.stability_map_energy(
             request.stiffness, angles, request.energies.values(), base_params=base,
-            executor=executor, progress=progress, cancel=cancel,
+            executor=executor, progress=progress, cancel=cancel, gaits=request.gaits,
         )  # fmt: skip
     return result.to_dict()
 

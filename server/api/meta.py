@@ -40,10 +40,22 @@ _UI_RANGES: dict[str, tuple[float, float, float, str, str, float | None, float |
 }  # fmt: skip
 
 
+RUNNING_PARAMS = WalkerParams(touchdown_angle=68.0, stiffness=20_000.0, energy=1784.8)
+RUNNING_START = StartState(x=0.0, y=1.0, dy=0.0, foot_1=None, foot_2=None, next_touchdown_leg=2)
+
+
+def _preset(description: str, params: WalkerParams, start: StartState, gait: str) -> dict:
+    return {
+        "description": description, "params": asdict(params), "start": asdict(start),
+        "start_dx": start.forward_speed(params), "gait": gait,
+    }  # fmt: skip
+
+
 @router.get("/defaults", response_model=DefaultsResponse, tags=["meta"])
 async def defaults() -> dict:
     """The assignment's parameters and start, and for every input field a slider range for the
-    UI (`min`, `max`, `step`) next to the range a request may use (`accepted*`)."""
+    UI (`min`, `max`, `step`) next to the range a request may use (`accepted*`); `presets`: a
+    walking start (the assignment's) and a running start (the classic running case)."""
     params = WalkerParams()
     start = StartState()
     values = {**asdict(params), "duration": 10.0, "sample_dt": 0.005}
@@ -67,5 +79,17 @@ async def defaults() -> dict:
             "max_map_axis": L.MAX_MAP_AXIS,
             "max_map_jobs": L.MAX_MAP_JOBS,
             "max_body_bytes": L.MAX_BODY_BYTES,
+        },
+        "presets": {
+            "walking": _preset(
+                "the assignment: leg 1 in stance at VLO, y = 0.97 m", params, start, "walking"
+            ),
+            "running": _preset(
+                "the classic running case (Seyfarth et al. 2002): flight apex y = 1 m at 5 m/s, "
+                "both legs off the ground, leg 2 touches down first",
+                RUNNING_PARAMS,
+                RUNNING_START,
+                "running",
+            ),
         },
     }

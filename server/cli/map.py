@@ -28,10 +28,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "map",
         help="stability map of the periodic gaits over (touchdown angle, stiffness or energy)",
-        description="Find the periodic walking gaits in every cell of a grid and map the "
-        "smallest spectral radius. Ranges are START:STOP:COUNT (inclusive) or comma lists.",
+        description="Find the periodic walking and running gaits in every cell of a grid and map "
+        "where each kind is stable, with the smallest spectral radius of each kind. Ranges are "
+        "START:STOP:COUNT (inclusive) or comma lists.",
     )
     add_param_arguments(p)
+    p.add_argument(
+        "--kind", choices=("both", "walking", "running"), default="both",
+        help="which gaits to search in each cell (default: both)",
+    )  # fmt: skip
     p.add_argument("--angles", default="60:80:41", metavar="RANGE",
                    help="touchdown angles, deg (60:80:41)")  # fmt: skip
     p.add_argument("--stiffnesses", default=None, metavar="RANGE",
@@ -115,13 +120,13 @@ def run(args: argparse.Namespace) -> int:
             stiffness = base.stiffness if args.fixed_stiffness is None else args.fixed_stiffness
             result = stability_map_energy(
                 stiffness, angles, parse_range("--energies", args.energies), base_params=base,
-                workers=args.workers, progress=bar, cancel=cancel,
+                workers=args.workers, progress=bar, cancel=cancel, gaits=args.kind,
             )  # fmt: skip
         else:
             stiffnesses = parse_range("--stiffnesses", args.stiffnesses or "5000:30000:41")
             result = stability_map(
                 base.energy, angles, stiffnesses, base_params=base, workers=args.workers,
-                progress=bar, cancel=cancel,
+                progress=bar, cancel=cancel, gaits=args.kind,
             )  # fmt: skip
     except MapCancelled:
         bar.close()

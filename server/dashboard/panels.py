@@ -86,6 +86,9 @@ def _figures_answer(req: SimulateRequest, host: scene.SceneHost | None, sid, seq
 
 def _gait_dict(g) -> dict:
     return {
+        "kind": getattr(g, "kind", "walking"),
+        "duty_factor": float(getattr(g, "duty_factor", float("nan"))),
+        "flight_fraction": float(getattr(g, "flight_fraction", 0.0)),
         "y": float(g.y),
         "dy": float(g.dy),
         "dx": float(g.dx),
@@ -123,14 +126,18 @@ def _map_from_result(result: dict) -> SimpleNamespace:
     for key in ("x_values", "y_values", "spectral_radius"):
         if key not in result:
             raise HTTPException(422, f"{key}: required (a finished /api/stability-maps result)")
-    rho = np.array(
-        [[np.nan if v is None else v for v in row] for row in result["spectral_radius"]],
-        dtype=float,
-    )
+
+    def grid(key: str) -> np.ndarray | None:
+        if result.get(key) is None:
+            return None
+        return np.array([[np.nan if v is None else v for v in row] for row in result[key]],
+                        dtype=float)  # fmt: skip
+
     return SimpleNamespace(
         x_values=np.asarray(result["x_values"], dtype=float),
         y_values=np.asarray(result["y_values"], dtype=float),
-        spectral_radius=rho,
+        spectral_radius=grid("spectral_radius"),
+        running_spectral_radius=grid("running_spectral_radius"),
         x_name=result.get("x_name"),
         y_name=result.get("y_name"),
         energy=result.get("fixed_value") if result.get("fixed_name") == "energy" else None,

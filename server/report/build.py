@@ -53,7 +53,9 @@ CAPTIONS = {
     "fig9": "Deviation of the kinetic and potential energy from their means over one step (the "
     "run's last complete step).",
     "map": "Smallest spectral radius of the periodic walking gaits around the parameters (the "
-    "star); green cells are stable (spectral radius < 1).",
+    "star); green cells are stable walking (spectral radius < 1); cells with running gaits but "
+    "no walking gait are coloured by the running gaits' radius (oranges), stable running cells "
+    "are crossed.",
 }
 
 
@@ -295,9 +297,11 @@ def _map_summary(smap) -> dict[str, Any] | None:
     if smap is None:
         return None
     rho = np.asarray(smap.spectral_radius, dtype=float)
+    rho_r = np.asarray(smap.running_spectral_radius, dtype=float)
     return {
         "touchdown_angles": np.asarray(smap.x_values, dtype=float),
         "stiffnesses": np.asarray(smap.y_values, dtype=float),
         "cells": int(rho.size),
         "stable_cells": int(np.sum(np.isfinite(rho) & (rho < 1.0))),
+        "stable_running_cells": int(np.sum(np.isfinite(rho_r) & (rho_r < 1.0))),
     }

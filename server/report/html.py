@@ -70,7 +70,8 @@ def _gaits_html(report: Report) -> str:
     conv = report.convergence
     index = getattr(conv, "gait_index", None)
     after = getattr(conv, "converged_after_steps", None)
-    if not report.gaits:
+    walking = [(k, g) for k, g in enumerate(report.gaits) if g.kind == "walking"]
+    if not walking:
         verdict = "No periodic walking gait exists at these parameters."
     elif index is None:
         verdict = f"The {report.duration:g} s run does not converge to any of these gaits."
@@ -79,10 +80,12 @@ def _gaits_html(report: Report) -> str:
         kind = ("stable" if g.stable else "unstable") + (
             " symmetric" if g.symmetric else " asymmetric"
         )
-        verdict = f"The {report.duration:g} s run converges to gait {index + 1} (the {kind} one)"
+        verdict = (
+            f"The {report.duration:g} s run converges to gait {index + 1} (the {kind} {g.kind} one)"
+        )
         verdict += f" after {after} steps." if after is not None else "."
     rows = []
-    for k, g in enumerate(report.gaits):
+    for k, g in walking:
         eig = [complex(z) for z in np.asarray(g.eigenvalues).ravel()]
         rows.append([
             str(k + 1) + (" (run converges here)" if k == index else ""),
@@ -97,6 +100,40 @@ def _gaits_html(report: Report) -> str:
                     "eigenvalues of the return map", "spectral radius",
                     "stability"], rows, "gaits") if rows else ""  # fmt: skip
     return f'<p class="verdict">{esc(verdict)}</p>{table}'
+
+
+def running_section(report: Report) -> str:
+    """The running gaits (flight-apex return map), or '' when the parameters allow no running
+    (no flight apex above the touchdown height: E <= m g l0 sin(alpha))."""
+    p = report.params
+    if p.energy <= p.body_weight * p.touchdown_height:
+        return ""
+    running = [(k, g) for k, g in enumerate(report.gaits) if g.kind == "running"]
+    intro = (
+        "<h2>Running gaits</h2><p>Fixed points of the return map from one flight apex (both legs "
+        "off the ground) to the next: at fixed energy the apex height y alone, searched over "
+        f"{p.touchdown_height:.4f} m &lt; y &lt; E / (m g) = {p.energy / p.body_weight:.4f} m. "
+        "The one multiplier is the slope of that map; a gait is stable when its modulus is "
+        "below 1.</p>"
+    )
+    if not running:
+        return intro + '<p class="verdict">No periodic running gait exists at these parameters.</p>'
+    rows = []
+    for k, g in running:
+        rows.append([
+            str(k + 1), f"{g.y:.6f}", f"{g.dx:.6f}", f"{g.step_duration:.6f}",
+            f"{g.step_length:.6f}", f"{g.mean_speed:.6f}", f"{g.duty_factor:.4f}",
+            f"{g.flight_fraction:.4f}", f"{g.peak_vertical_force:.3f}",
+            f"{g.eigenvalues[0].real:+.6f}", "stable" if g.stable else "unstable",
+        ])  # fmt: skip
+    stable = [g for _, g in running if g.stable]
+    verdict = f"{len(running)} running gait(s), {len(stable)} stable" + (
+        f": stable running at {stable[0].mean_speed:.3f} m/s." if stable else "."
+    )
+    table = _table(["gait", "apex y (m)", "apex dx (m/s)", "step duration (s)",
+                    "step length (m)", "mean speed (m/s)", "duty factor", "flight fraction",
+                    "peak force (bw)", "multiplier", "stability"], rows, "running")  # fmt: skip
+    return intro + f'<p class="verdict">{html.escape(verdict)}</p>{table}'
 
 
 def _figure_block(key: str, report: Report) -> str:
@@ -183,11 +220,12 @@ def render_html(report: Report) -> str:
         "(DOP853, tolerances 1e-12, exact event times).</p>",
         _comparison_html(report),
         _energy_note(report),
-        "<h2>Periodic gaits and their stability</h2>",
+        "<h2>Periodic walking gaits and their stability</h2>",
         "<p>Fixed points of the step-to-step return map at vertical leg orientation (VLO); the "
         "eigenvalues are the step-to-step Floquet multipliers, a gait is stable when both lie "
         "inside the unit circle.</p>",
         _gaits_html(report),
+        running_section(report),
         "<h2>Stability map</h2>",
         map_html,
         "<h2>The assignment's figures, rebuilt</h2>",

@@ -198,6 +198,16 @@ class ParamsOut(BaseModel):
     gravity: float
 
 
+class PresetOut(BaseModel):
+    """Parameters and a start that belong together (POST them to /api/simulate as they are)."""
+
+    description: str
+    params: ParamsOut
+    start: StartOut
+    start_dx: float = Field(description="Forward speed of this start, m/s (from energy).")
+    gait: Literal["walking", "running"] = Field(description="The kind of gait the start is on.")
+
+
 class DefaultsResponse(BaseModel):
     params: ParamsOut
     start: StartOut
@@ -206,3 +216,8 @@ class DefaultsResponse(BaseModel):
     sample_dt: float
     fields: dict[str, FieldInfo]
     limits: dict[str, float] = Field(description="The server's limits (see the README).")
+    presets: dict[str, PresetOut] = Field(
+        description="'walking': the assignment's parameters and start (single support at VLO); "
+        "'running': the classic running case (k = 20 kN/m, alpha = 68 deg, E = 1784.8 J: a "
+        "flight apex of 1 m at 5 m/s, both legs off the ground)."
+    )

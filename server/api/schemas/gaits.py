@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 from pydantic import BaseModel, ConfigDict, Field
 
 from .. import limits as L
@@ -11,6 +13,10 @@ from .common import ALLOWED, ParamsIn, ParamsOut
 class GaitsRequest(ParamsIn):
     """POST /api/gaits: the periodic gaits at these parameters."""
 
+    kind: Literal["both", "walking", "running"] = Field(
+        "both", description="Which periodic gaits: 'both' (default: walking gaits first, then "
+        "running gaits), 'walking' or 'running'.",
+    )  # fmt: skip
     include_trajectory: bool = Field(
         False, description="Also return each gait's one-step trajectory (samples of one period)."
     )
@@ -39,19 +45,29 @@ class Complex(BaseModel):
 
 
 class GaitOut(BaseModel):
-    """A periodic gait: its state at vertical leg orientation (VLO) and its step."""
+    """A periodic gait: walking, described at its vertical leg orientation (VLO) state, or
+    running, described at its flight apex; and its step."""
 
     model_config = ConfigDict(extra="allow")
 
-    y: float = Field(description="Height at VLO, m.")
-    dy: float = Field(description="Vertical speed at VLO, m/s.")
-    dx: float = Field(description="Forward speed at VLO, m/s.")
+    kind: Literal["walking", "running"] = Field(
+        "walking", description="'walking' (VLO section) or 'running' (flight-apex section)."
+    )
+    y: float = Field(description="Height at VLO (walking) or at the flight apex (running), m.")
+    dy: float = Field(description="Vertical speed there, m/s (0 for running).")
+    dx: float = Field(description="Forward speed there, m/s.")
     step_duration: float = Field(description="Period of one step, s.")
     step_length: float = Field(description="m")
     mean_speed: float = Field(description="m/s")
-    double_support_fraction: float
+    double_support_fraction: float = Field(description="Of the step (0 for running).")
+    duty_factor: float | None = Field(
+        None, description="Fraction of a stride each foot is on the ground."
+    )
+    flight_fraction: float | None = Field(None, description="Of the step (0 for walking).")
     peak_vertical_force: float = Field(description="Body weights.")
-    eigenvalues: list[Complex] = Field(description="Of the step map's Jacobian.")
+    eigenvalues: list[Complex] = Field(
+        description="Floquet multipliers of the step map: two for walking, one (real) for running."
+    )
     spectral_radius: float
     stable: bool
     symmetric: bool

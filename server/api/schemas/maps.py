@@ -32,7 +32,8 @@ class GridAxis(BaseModel):
 class StabilityMapRequest(BaseModel):
     """POST /api/stability-maps. kind 'angle_stiffness' (default): a touchdown_angles x
     stiffnesses grid at one `energy`; kind 'angle_energy': touchdown_angles x energies at one
-    `stiffness`. Each axis value must lie in that field's accepted range."""
+    `stiffness`. gaits: 'both' (default), 'walking' or 'running'. Each axis value must lie in
+    that field's accepted range."""
 
     model_config = ConfigDict(
         extra="forbid",
@@ -49,6 +50,10 @@ class StabilityMapRequest(BaseModel):
     )
 
     kind: Literal["angle_stiffness", "angle_energy"] = "angle_stiffness"
+    gaits: Literal["both", "walking", "running"] = Field(
+        "both", description="The kinds of periodic gait searched in each cell. Accepted: 'both' "
+        "(default), 'walking' or 'running'.",
+    )  # fmt: skip
     touchdown_angles: GridAxis
     stiffnesses: GridAxis | None = Field(None, description="Required for 'angle_stiffness'.")
     energy: Energy | None = Field(None, description="Required for 'angle_stiffness'.")
