@@ -428,32 +428,37 @@ def _running_traces(x, y, rho_r, rho_w, x_label, y_label) -> list[dict]:
     """Running layers: radius where there is no walking gait, stable running cells, radius = 1."""
     only = np.where(np.isnan(rho_w), rho_r, np.nan)
     yy, xx = np.nonzero(np.isfinite(rho_r) & (rho_r < 1.0))
-    traces = [
-        {
-            "type": "heatmap",
-            "x": x,
-            "y": y,
-            "z": np.minimum(only, 2.0),
-            "zmin": 0.0,
-            "zmax": 2.0,
-            "colorscale": "Oranges",
-            "reversescale": True,
-            "name": "running only: spectral radius",
-            "colorbar": {"title": {"text": "running rho"}, "len": 0.9, "x": 1.12},
-            "customdata": rho_r,
-            "hovertemplate": f"{x_label} %{{x}}<br>{y_label} %{{y}}<br>"
-            "running rho %{customdata:.3f}<extra></extra>",
-        },
-        {
-            "type": "scatter",
-            "mode": "markers",
-            "x": np.asarray(x)[xx],
-            "y": np.asarray(y)[yy],
-            "name": "stable running (x)",
-            "hoverinfo": "skip",
-            "marker": {"symbol": "x-thin", "size": 7, "line": {"width": 1.2, "color": "#000"}},
-        },
-    ]
+    traces = []  # only layers that have data
+    if np.isfinite(only).any():
+        traces.append(
+            {
+                "type": "heatmap",
+                "x": x,
+                "y": y,
+                "z": np.minimum(only, 2.0),
+                "zmin": 0.0,
+                "zmax": 2.0,
+                "colorscale": "Oranges",
+                "reversescale": True,
+                "name": "running only: spectral radius",
+                "colorbar": {"title": {"text": "running rho"}, "len": 0.9, "x": 1.12},
+                "customdata": rho_r,
+                "hovertemplate": f"{x_label} %{{x}}<br>{y_label} %{{y}}<br>"
+                "running rho %{customdata:.3f}<extra></extra>",
+            }
+        )
+    if len(xx):
+        traces.append(
+            {
+                "type": "scatter",
+                "mode": "markers",
+                "x": np.asarray(x)[xx],
+                "y": np.asarray(y)[yy],
+                "name": "stable running (x)",
+                "hoverinfo": "skip",
+                "marker": {"symbol": "x-thin", "size": 7, "line": {"width": 1.2, "color": "#000"}},
+            }
+        )
     if np.isfinite(rho_r).sum() > 3:
         traces.append(
             {

@@ -199,7 +199,7 @@ def test_cli_gaits_prints_the_table(capsys, tmp_path):
     code = main(["gaits", "--convergence", "100", "--json", str(out)])
     assert code == 0
     text = capsys.readouterr().out
-    assert "3 periodic walking gait(s)" in text
+    assert "3 periodic gait(s) (3 walking, 0 running; searched: walking and running)" in text
     assert "converges to gait 0 after" in text
     data = json.loads(out.read_text())
     assert len(data) == 3 and data[0]["stable"] is True
