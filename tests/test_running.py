@@ -341,3 +341,15 @@ def test_find_gaits_kinds():
     assert all(g.kind == "walking" for g in find_gaits(WalkerParams(), kind="walking"))
     with pytest.raises(ValueError, match="kind = 'jogging' is not known"):
         find_gaits(CLASSIC, kind="jogging")
+
+
+def test_gait_of_recognises_a_running_gait(classic):
+    """The classic start (apex 1 m at 5 m/s) runs onto the stable running gait: `gait_of` compares
+    the run's mid-stance (VLO) states with the running gait's."""
+    from walker_core import gait_of
+
+    start = StartState(x=0.0, y=1.0, dy=0.0, foot_1=None, foot_2=None)
+    traj = simulate(CLASSIC, 20.0, 0.01, start=start)
+    conv = gait_of(traj, classic)
+    assert traj.gait == "running" and conv.gait is classic[0] and conv.converged
+    assert conv.converged_after_steps < 20
