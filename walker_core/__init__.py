@@ -26,6 +26,7 @@ from .robustness import (
     rough_ground_survival,
 )
 from .robustness_map import RobustnessMap, robustness_map
+from .running import RunningStep, running_return_map
 from .simulate import simulate
 from .stability_map import (
     CLASSIFICATIONS,
@@ -70,12 +71,14 @@ __all__ = [
     "GaitConvergence",
     "MapCancelled",
     "PeriodicGait",
+    "RunningStep",
     "StabilityMap",
     "StepResult",
     "basin_of_attraction",
     "find_gaits",
     "gait_of",
     "return_map",
+    "running_return_map",
     "stability_map",
     "stability_map_energy",
     "FLAT",
