@@ -106,8 +106,9 @@ def _run(state, feet, contact, next_leg, par, duration, sample_dt, n_samples, rt
     return {
         "status": int(status),
         "t_end": float(t_end),
-        "block": block[:, :n_written],
-        "contact": sample_contact[:, :n_written],
+        # a run that stopped early keeps a copy of what was written, not its full-length buffers
+        "block": block if n_written == n_samples else block[:, :n_written].copy(),
+        "contact": sample_contact[:, :n_written].copy(),
         "events": (ev_t[:n_ev], ev_kind[:n_ev], ev_leg[:n_ev], ev_foot[:n_ev], ev_state[:n_ev]),
         "sections": (sec_t[:n_sec], sec_state[:n_sec], sec_leg[:n_sec]),
         "phase_time": phase_time,

@@ -4,10 +4,13 @@ loop nor the GIL of the server process does the work.
 
 A job's id is a hash of its request, so identical requests share one job and reuse its result.
 At most `max_active` jobs are queued or running at once; finished ones are kept (LRU) up to
-`max_finished`. Jobs live in the memory of the server process that runs them; with
-`shared_dir` (set by `walker serve --workers N > 1`) every worker also mirrors its jobs' state
-to `<id>.json` there, so any worker can report progress, return the result, or cancel a job
-(through a `<id>.cancel` marker file) that another worker runs.
+`max_finished` and a byte budget on their encoded results. DELETE forgets a job (a later GET is
+404). A pool whose worker process died (`kill -9`, out of memory) is rebuilt for the next map,
+and `health()` says whether maps can be computed. Jobs live in the memory of the server process
+that runs them; with `shared_dir` (set by `walker serve --workers N > 1`) every worker also
+mirrors its jobs' state to `<id>.json` there, so any worker can report progress, return the
+result, or cancel a job (through a `<id>.cancel` marker file, which also marks it deleted) that
+another worker runs.
 """
 
 from __future__ import annotations
@@ -20,7 +23,8 @@ import os
 import threading
 import time
 from collections import OrderedDict
-from concurrent.futures import Executor, ProcessPoolExecutor
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -82,6 +86,8 @@ class Job:
     error: str | None = None
     result: dict[str, Any] | None = None
     cancel: _Cancel = field(default_factory=lambda: _Cancel(None))
+    result_bytes: int = 0  # length of the encoded result (the finished-maps budget)
+    deleted: bool = False  # DELETEd: forgotten, never published again
 
     def view(self) -> dict[str, Any]:
         """The MapJob response body."""
@@ -133,6 +139,7 @@ class MapJobs:
         max_finished: int = L.MAX_FINISHED_MAPS,
         runner=run_map,
         shared_dir: str | Path | None = None,
+        max_result_bytes: int = L.MAP_RESULTS_MAX_BYTES,
     ) -> None:
         self.workers = workers
         self.max_active = max_active
@@ -141,8 +148,12 @@ class MapJobs:
         self._runner = runner
         self._jobs: OrderedDict[str, Job] = OrderedDict()
         self._lock = threading.Lock()
+        self.max_result_bytes = max_result_bytes
         self._executor: ProcessPoolExecutor | None = None
         self._threads: list[threading.Thread] = []
+        self._warming: list[Future] = []  # the warm-up tasks of the current pool
+        self.pool_error: str | None = None  # why the last pool could not be started
+        self.restarts = 0  # pools rebuilt after a worker died
 
     # ----- shared directory (several server workers) -----
     def _path(self, jid: str, suffix: str) -> Path | None:
@@ -150,7 +161,7 @@ class MapJobs:
 
     def _publish(self, job: Job) -> None:
         path = self._path(job.id, ".json")
-        if path is None:
+        if path is None or job.deleted:
             return
         tmp = path.with_suffix(f".{os.getpid()}.{threading.get_ident()}.tmp")
         try:
@@ -169,8 +180,8 @@ class MapJobs:
         except (OSError, ValueError, KeyError):
             return None
         marker = self._path(jid, ".cancel")
-        if job.status in ACTIVE and marker is not None and marker.exists():
-            job.status = "cancelled"
+        if marker is not None and marker.exists():  # DELETEd by some worker
+            return None
         return job
 
     def _remote_active(self) -> int:
@@ -222,33 +233,70 @@ class MapJobs:
         return job, True
 
     def get(self, jid: str) -> Job | None:
+        """The job, or None if unknown, expired or DELETEd (by any worker)."""
         with self._lock:
             job = self._jobs.get(jid)
+            if job is not None and job.cancel.is_set():  # another worker DELETEd it
+                self._forget(job)
+                return None
         return job if job is not None else self._remote(jid)
 
     def cancel(self, jid: str) -> Job | None:
+        """DELETE: cancel the job if it is queued or running, and forget it (a finished result
+        too); returns its last state (None if unknown). A later `get` is None."""
         with self._lock:
             job = self._jobs.get(jid)
             if job is not None:
                 if job.status in ACTIVE:
                     job.cancel.set()
                     job.status = "cancelled"
-                    self._publish(job)
+                self._forget(job)
                 return job
         job = self._remote(jid)
-        if job is not None and job.status in ACTIVE:
+        if job is not None:
             marker = self._path(jid, ".cancel")
             with contextlib.suppress(OSError):
                 marker.touch()
-            job.status = "cancelled"
+            if job.status in ACTIVE:
+                job.status = "cancelled"
         return job
+
+    def _forget(self, job: Job) -> None:
+        """Drop a job from the table and the shared directory (the lock is held)."""
+        self._jobs.pop(job.id, None)
+        job.deleted = True
+        job.cancel.set()
+        json_path, marker = self._path(job.id, ".json"), self._path(job.id, ".cancel")
+        if marker is not None:
+            with contextlib.suppress(OSError):
+                marker.touch()
+        if json_path is not None:
+            with contextlib.suppress(OSError):
+                json_path.unlink()
+
+    def health(self) -> str | None:
+        """None if maps can be computed; else why not. A pool whose worker died is rebuilt
+        (and warmed) here, so a health check heals it before the next map."""
+        with self._lock:
+            broken = self._executor is not None and self._broken(self._executor)
+            if not broken and self.pool_error is None:
+                failed = [f for f in self._warming if f.done() and f.exception() is not None]
+                if not failed or len(failed) < len(self._warming):
+                    return None
+                exc = failed[0].exception()
+                return f"the map worker processes fail to start: {type(exc).__name__}: {exc}"
+            try:
+                pool = self._pool()
+                self._warming = [pool.submit(_warm_worker) for _ in range(self.workers)]
+            except Exception as exc:  # reported, not raised
+                return f"the map process pool cannot be started: {type(exc).__name__}: {exc}"
+        return None
 
     def warm(self) -> None:
         """Start the pool processes now (in the background), so the first map starts at once."""
         with self._lock:
             pool = self._pool()
-        for _ in range(self.workers):
-            pool.submit(_warm_worker)
+            self._warming = [pool.submit(_warm_worker) for _ in range(self.workers)]
 
     def shutdown(self) -> None:
         """Cancel every running job and stop the pool."""
@@ -265,13 +313,31 @@ class MapJobs:
             self._executor = None
 
     # ----- internals -----
+    @staticmethod
+    def _broken(executor: ProcessPoolExecutor) -> bool:
+        return bool(getattr(executor, "_broken", False))
+
+    def _new_pool(self) -> ProcessPoolExecutor:
+        return ProcessPoolExecutor(
+            max_workers=self.workers,
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=_lower_priority,
+        )
+
     def _pool(self) -> ProcessPoolExecutor:
+        """The process pool (the lock is held): a new one if there is none or it is broken."""
+        if self._executor is not None and self._broken(self._executor):
+            old, self._executor = self._executor, None
+            self.restarts += 1
+            old.shutdown(wait=False, cancel_futures=True)
         if self._executor is None:
-            self._executor = ProcessPoolExecutor(
-                max_workers=self.workers,
-                mp_context=multiprocessing.get_context("spawn"),
-                initializer=_lower_priority,
-            )
+            try:
+                self._executor = self._new_pool()
+            except Exception as exc:
+                self.pool_error = f"{type(exc).__name__}: {exc}"
+                raise
+            self.pool_error = None
+            self._warming = []
         return self._executor
 
     def _run(self, job: Job, executor: Executor) -> None:
@@ -290,7 +356,18 @@ class MapJobs:
 
         try:
             result = self._runner(job.request, executor, progress, job.cancel)
-        except Exception as exc:  # MapCancelled, a broken pool, or a bug: reported, not raised
+        except BrokenProcessPool as exc:  # a worker died (kill -9, out of memory)
+            job.status = "failed"
+            job.error = (
+                f"a map worker process died ({type(exc).__name__}: {exc}); the pool is "
+                "rebuilt: submit the map again"
+            )
+            with self._lock:
+                if self._executor is executor:  # rebuilt and warmed now: the next map starts
+                    with contextlib.suppress(Exception):
+                        pool = self._pool()
+                        self._warming = [pool.submit(_warm_worker) for _ in range(self.workers)]
+        except Exception as exc:  # MapCancelled or a bug: reported, not raised
             if job.cancel.is_set():
                 job.status = "cancelled"
             else:
@@ -301,13 +378,25 @@ class MapJobs:
                 job.status = "cancelled"
             else:
                 job.result = result
+                job.result_bytes = len(dumps(result))
                 job.done = job.total
                 job.status = "finished"
+        with self._lock:
+            self._prune()
         self._publish(job)
 
     def _prune(self) -> None:
+        """Drop the least recently used finished jobs beyond `max_finished` or the byte budget
+        (the lock is held)."""
         done = [j for j in self._jobs.values() if j.status not in ACTIVE]
-        for j in done[: max(0, len(done) - self.max_finished)]:
+        held = sum(j.result_bytes for j in done)
+        drop = []
+        for j in done:
+            if len(done) - len(drop) <= self.max_finished and held <= self.max_result_bytes:
+                break
+            drop.append(j)
+            held -= j.result_bytes
+        for j in drop:
             del self._jobs[j.id]
             for suffix in (".json", ".cancel"):
                 path = self._path(j.id, suffix)

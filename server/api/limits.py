@@ -40,6 +40,35 @@ MAP_WORKERS = max(1, os.cpu_count() or 1)  # processes computing map cells
 
 # ----- requests and caching -----
 MAX_BODY_BYTES = 64 * 1024  # request body
+MAX_JSON_DEPTH = 32  # nesting of a request body (the deepest valid request needs 3)
 SIMULATION_THREADS = max(1, os.cpu_count() or 1)
 CACHE_MAX_ENTRIES = 256  # recent simulations kept, keyed by their exact parameters
-CACHE_MAX_SAMPLES = 1_000_000  # total samples held by the cache (~200 MB)
+CACHE_MAX_BYTES = 64 * 1024**2  # bytes the simulation cache holds (every array's buffer counted)
+GAIT_CACHE_MAX_BYTES = 8 * 1024**2  # encoded /api/gaits answers kept
+MAP_RESULTS_MAX_BYTES = 48 * 1024**2  # finished stability maps kept (their encoded JSON)
+MAX_SEQ = 2**53  # a dashboard load's sequence number: 0 <= seq <= 2^53 (exact in JavaScript)
+
+# ----- responses in flight (slow readers) -----
+#: bytes of large response bodies being built or sent at once, over all clients; a request that
+#: would exceed it waits up to RESPONSE_BUDGET_WAIT s, then gets 503 with Retry-After
+RESPONSE_BUDGET_BYTES = 160 * 1024**2
+RESPONSE_BUDGET_WAIT = 10.0  # s
+LARGE_RESPONSE_BYTES = 1024**2  # bodies at least this large are counted and sent in chunks
+RESPONSE_CHUNK_BYTES = 256 * 1024
+#: a client that accepts no part of a chunk for this long is disconnected (its body released)
+SEND_TIMEOUT = 15.0  # s
+JSON_BYTES_PER_SAMPLE = 420  # upper estimate of one sample in /api/simulate JSON (for the budget)
+
+# ----- dashboard sessions (one per connected tab) -----
+MAX_SESSIONS = 64  # tabs connected at once; more get 429 (HTTP) / close code 4429 (websocket)
+#: a tab's session lives while its control websocket is open, and this long after it closes
+#: (so a reconnect after a network blip keeps the run); then it is deleted
+SESSION_GRACE_SECONDS = 10.0
+SESSION_MAX_BYTES = 4 * 1024**2  # a session's 3D scene copy of its run (longer runs are thinned)
+WS_MAX_MESSAGE_BYTES = 64 * 1024  # a message a browser may send on either websocket
+
+# ----- 3D animation export -----
+MAX_EXPORT_SECONDS = 60.0  # s of animation exported (the run's first minute)
+EXPORT_FRAME_RATE = 30.0  # frames/s of the exported animation
+MAX_EXPORTS = 2  # exports running or queued at once (one per session); more get 429
+EXPORT_THREADS = 1  # its own pool: never the simulations' threads

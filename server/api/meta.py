@@ -4,22 +4,37 @@ from __future__ import annotations
 
 from dataclasses import asdict
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Request
+from fastapi.responses import Response
 
 import walker_core
 from walker_core import StartState, WalkerParams
 
 from . import limits as L
 from .encoding import ORJSONResponse
+from .runtime import runtime
 from .schemas import ALLOWED, DefaultsResponse, HealthResponse
 
 router = APIRouter(prefix="/api", default_response_class=ORJSONResponse)
 
 
-@router.get("/health", response_model=HealthResponse, tags=["meta"])
-async def health() -> dict:
-    """Liveness: answers at once, whatever is being computed."""
-    return {"status": "ok", "version": walker_core.__version__}
+@router.get(
+    "/health",
+    response_model=HealthResponse,
+    tags=["meta"],
+    responses={503: {"model": HealthResponse, "description": "Maps cannot be computed."}},
+)
+async def health(request: Request) -> Response:
+    """Liveness and readiness: answers at once, whatever is being computed. 200 `ok`; 503
+    `degraded` (with the reason in `maps`) when stability maps cannot be computed, so Docker's
+    HEALTHCHECK and a teacher see it. A map pool whose worker died is rebuilt by this check."""
+    problem = runtime(request.app).maps.health()
+    body = {
+        "status": "ok" if problem is None else "degraded",
+        "version": walker_core.__version__,
+        "maps": "ok" if problem is None else f"unavailable: {problem}",
+    }
+    return ORJSONResponse(body, status_code=200 if problem is None else 503)
 
 
 _UI_RANGES: dict[str, tuple[float, float, float, str, str, float | None, float | None]] = {
@@ -67,5 +82,8 @@ async def defaults() -> dict:
             "max_map_axis": L.MAX_MAP_AXIS,
             "max_map_jobs": L.MAX_MAP_JOBS,
             "max_body_bytes": L.MAX_BODY_BYTES,
+            "max_sessions": L.MAX_SESSIONS,
+            "session_grace_seconds": L.SESSION_GRACE_SECONDS,
+            "max_export_seconds": L.MAX_EXPORT_SECONDS,
         },
     }

@@ -1,5 +1,6 @@
-"""The API's per-app resources: the thread pool for simulations and gait searches, the caches and
-the stability-map jobs (`Runtime`), created lazily per app (`runtime(app)`) so that routes work
+"""The API's per-app resources: the thread pool for simulations and gait searches, the caches
+(bounded by the bytes they hold), the budget of response bytes in flight and the stability-map
+jobs (`Runtime`), created lazily per app (`runtime(app)`) so that routes work
 in an app whose lifespan was not run; `lifespan(app)` warms them up and shuts them down.
 """
 
@@ -18,7 +19,8 @@ import walker_core
 from walker_core import Trajectory, WalkerParams, simulate
 
 from . import limits as L
-from .cache import LRUCache
+from .cache import LRUCache, held_bytes
+from .flow import ResponseBudget
 from .jobs import SHARED_DIR_ENV, MapJobs
 
 T = TypeVar("T")
@@ -30,9 +32,10 @@ class Runtime:
     def __init__(self) -> None:
         self.threads = ThreadPoolExecutor(L.SIMULATION_THREADS, thread_name_prefix="walker-sim")
         self.simulations: LRUCache[Trajectory] = LRUCache(
-            L.CACHE_MAX_ENTRIES, L.CACHE_MAX_SAMPLES, lambda tr: len(tr.t)
+            L.CACHE_MAX_ENTRIES, L.CACHE_MAX_BYTES, held_bytes
         )
-        self.gaits: LRUCache[bytes] = LRUCache(64, 64, lambda _: 1)  # encoded responses
+        self.gaits: LRUCache[bytes] = LRUCache(64, L.GAIT_CACHE_MAX_BYTES, len)  # encoded answers
+        self.responses = ResponseBudget()
         self.maps = MapJobs(shared_dir=os.environ.get(SHARED_DIR_ENV) or None)
 
     async def run(self, fn: Callable[..., T], *args: Any) -> T:

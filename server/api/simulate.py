@@ -9,10 +9,12 @@ from fastapi.responses import Response
 
 from walker_core import StartState, Trajectory, WalkerParams, simulate
 
+from . import limits as L
 from .encoding import ORJSONResponse, dumps
-from .errors import VALIDATION_ERRORS
+from .errors import BUSY, VALIDATION_ERRORS
+from .flow import ChunkedResponse
 from .runtime import Runtime, runtime
-from .schemas import SimulateRequest, SimulateResponse
+from .schemas import SimulateRequest, SimulateResponse, sample_count
 
 router = APIRouter(prefix="/api", default_response_class=ORJSONResponse)
 
@@ -43,6 +45,7 @@ def _encode(rt: Runtime, req: SimulateRequest, fmt: str) -> bytes | str:
     tags=["simulation"],
     responses={
         **VALIDATION_ERRORS,
+        **BUSY,
         200: {
             "content": {"text/csv": {"schema": {"type": "string"}}},
             "description": "The trajectory (JSON, or CSV with ?format=csv).",
@@ -58,7 +61,8 @@ async def simulate_route(
 ) -> Response:
     """Simulate the walker. A fall is a result (`status`), not an error."""
     rt = runtime(request.app)
-    content = await rt.run(_encode, rt, body, format)
-    if format == "csv":
-        return Response(content, media_type="text/csv")
-    return Response(content, media_type="application/json")
+    estimate = sample_count(body.duration, body.sample_dt) * L.JSON_BYTES_PER_SAMPLE
+    async with rt.responses.hold(estimate) as reservation:
+        content = await rt.run(_encode, rt, body, format)
+        media = "text/csv" if format == "csv" else "application/json"
+        return ChunkedResponse(content, media_type=media, reservation=reservation)

@@ -161,8 +161,13 @@ class ErrorResponse(BaseModel):
 
 
 class HealthResponse(BaseModel):
-    status: Literal["ok"] = "ok"
+    status: Literal["ok", "degraded"] = Field(
+        "ok", description="'degraded' (HTTP 503) when a part of the server cannot work."
+    )
     version: str = Field(examples=["0.1.0"])
+    maps: str = Field(
+        "ok", description="'ok', or 'unavailable: <why>' when stability maps cannot be computed."
+    )
 
 
 class FieldInfo(BaseModel):
