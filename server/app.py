@@ -3,7 +3,8 @@
 here.
 
 Each part contributes `mount(app)` (routes) and `lifespan(app)` (an async context manager that
-owns its pools, background tasks and servers).
+owns its pools, background tasks and servers). Around everything sits the cross-site guard
+(`server.api.security.SiteGuard`: Origin and Host checks, security headers).
 """
 
 from __future__ import annotations
@@ -16,15 +17,24 @@ from fastapi import FastAPI
 import walker_core
 
 from . import api, dashboard
+from .api import limits as L
+from .api.security import Security, SiteGuard
 
 #: uvicorn settings every way of serving the app uses (`walker serve`, tests, benchmarks).
 #: No permessage-deflate: compressing every relayed 3D frame cost the event loop most of its
 #: time with 20 tabs open, and the frames are small msgpack messages on a LAN.
-UVICORN_SETTINGS = {"ws_per_message_deflate": False, "timeout_graceful_shutdown": 5}
+#: A browser may send at most WS_MAX_MESSAGE_BYTES per websocket message (viser's client sends
+#: camera updates of a few hundred bytes; the control socket small JSON).
+UVICORN_SETTINGS = {
+    "ws_per_message_deflate": False,
+    "timeout_graceful_shutdown": 5,
+    "ws_max_size": L.WS_MAX_MESSAGE_BYTES,
+}
 
 
-def create_app() -> FastAPI:
-    """A new application instance (tests create one each; `walker serve` runs one)."""
+def create_app(security: Security | None = None) -> FastAPI:
+    """A new application instance (tests create one each; `walker serve` runs one). security:
+    the Origin / Host settings (default: from the environment `walker serve` sets)."""
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -43,4 +53,5 @@ def create_app() -> FastAPI:
     )
     api.mount(app)
     dashboard.mount(app)
+    app.add_middleware(SiteGuard, security=security)
     return app

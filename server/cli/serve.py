@@ -43,6 +43,22 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="server processes (1). Each has its own simulation cache and map process pool; "
         "map jobs are shared through a temporary directory",
     )
+    p.add_argument(
+        "--allow-origin",
+        action="append",
+        default=[],
+        metavar="URL",
+        help="also accept websockets and requests from pages at this origin (scheme://host[:port];"
+        " repeatable). By default only the server's own pages may use it",
+    )
+    p.add_argument(
+        "--allow-host",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="when bound to a loopback address, also accept this Host header (a reverse proxy's "
+        "name; repeatable). By default only localhost, 127.0.0.1 and [::1]",
+    )
     p.add_argument("--log-level", choices=LOG_LEVELS, default="info", help="uvicorn log level")
     p.set_defaults(run=run)
 
@@ -51,7 +67,20 @@ def run(args: argparse.Namespace) -> int:
     import uvicorn
 
     from ..api.jobs import SHARED_DIR_ENV
+    from ..api.security import Security
     from ..app import UVICORN_SETTINGS
+
+    for origin in args.allow_origin:
+        if origin != "*" and not origin.startswith(("http://", "https://")):
+            raise CommandError(
+                f"--allow-origin {origin!r}: need scheme://host[:port], e.g. http://example.org"
+            )
+    security = Security(
+        bind_host=args.host,
+        allow_hosts=tuple(h.lower() for h in args.allow_host),
+        allow_origins=tuple(o.lower().rstrip("/") for o in args.allow_origin),
+    )
+    os.environ.update(security.env())  # read by every server process's create_app()
 
     shared = None
     if args.workers > 1 and not os.environ.get(SHARED_DIR_ENV):

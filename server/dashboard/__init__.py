@@ -33,8 +33,10 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     await run_in_threadpool(host.start)
     app.state.scene_host = host
     app.state.relay_stats = relay.RelayStats()
+    app.state.exports = sessions.Exports()
     try:
         yield
     finally:
         app.state.scene_host = None
+        app.state.exports.close()
         await run_in_threadpool(host.stop)

@@ -1,6 +1,6 @@
 """The page and what it loads: `GET /` (`webui/index.html`), `/ui/...` (its CSS and ES modules),
 `/vendor/plotly.min.js` (from the installed plotly package), `/viser/` (viser's prebuilt client)
-and the websocket `/viser/ws/{session}`, relayed to the private viser port.
+and the websocket `/viser/ws/{session}/{token}`, relayed to the private viser port.
 """
 
 from __future__ import annotations
@@ -13,7 +13,6 @@ from fastapi.responses import FileResponse, RedirectResponse
 from fastapi.staticfiles import StaticFiles
 
 from . import relay
-from .sessions import SESSION_ID
 
 WEBUI_DIR = (Path(__file__).parent.parent / "webui").resolve()  # server/webui -> ../webui
 PLOTLY_JS = Path(__import__("plotly").__file__).parent / "package_data" / "plotly.min.js"
@@ -44,13 +43,8 @@ def mount(app: FastAPI) -> None:
     async def viser_client() -> FileResponse:
         return FileResponse(VISER_CLIENT, headers={"Cache-Control": "public, max-age=3600"})
 
-    @app.websocket("/viser/ws/{sid}")
-    async def viser_ws(websocket: WebSocket, sid: str) -> None:
-        host = getattr(websocket.app.state, "scene_host", None)
-        if host is None or not SESSION_ID.match(sid):
-            await websocket.close(code=1008, reason="unknown session or no scene server")
-            return
-        url = f"ws://127.0.0.1:{host.port}/session/{sid}"
-        await relay.relay(websocket, url, websocket.app.state.relay_stats)
+    @app.websocket("/viser/ws/{sid}/{token}")
+    async def viser_ws(websocket: WebSocket, sid: str, token: str) -> None:
+        await relay.viewer(websocket, sid, token, websocket.app.state.relay_stats)
 
     app.mount("/ui", StaticFiles(directory=WEBUI_DIR), name="ui")

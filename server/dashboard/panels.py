@@ -1,14 +1,16 @@
 """The dashboard's panels: `POST /api/figures` (simulate; Figures 3-9, metrics, a time-cursor
 table; with `session`, the run goes into that tab's 3D scene), `POST /api/figures/gaits` (the
-periodic gaits, the one the run converges to, Figure 7 around it) and `POST
-/api/figures/stability-map` (a heat-map figure of a finished `/api/stability-maps` result). The
-figures themselves come from `server.figures`.
+periodic gaits, the one the run converges to, Figure 7 around it) and `GET
+/api/figures/stability-map/{job_id}` (the heat-map figure of a finished `/api/stability-maps`
+job; `POST /api/figures/stability-map` draws a result posted back, validated). The figures
+themselves come from `server.figures`.
 """
 
 from __future__ import annotations
 
 import math
 from types import SimpleNamespace
+from typing import Annotated
 
 import numpy as np
 import orjson
@@ -19,10 +21,12 @@ from starlette.concurrency import run_in_threadpool
 from walker_core import StartState, WalkerParams, find_gaits, gait_of, simulate
 
 from .. import figures
+from ..api import limits as L
 from ..api.encoding import ORJSONResponse
-from ..api.schemas import SimulateRequest
+from ..api.runtime import runtime
+from ..api.schemas import ErrorResponse, SimulateRequest, StabilityMapResult
 from . import scene
-from .sessions import _check_sid
+from .sessions import authorised_session, scene_copy, session_cookie
 
 MAX_FIGURE_POINTS = 500  # samples per time series sent to the page (plot cost)
 
@@ -68,11 +72,12 @@ def _simulate(req: SimulateRequest):
     )
 
 
-def _figures_answer(req: SimulateRequest, host: scene.SceneHost | None, sid, seq) -> bytes:
+def _figures_answer(req: SimulateRequest, session: scene.Session | None, seq) -> bytes:
     traj = _simulate(req)
     loaded = None
-    if host is not None and sid is not None:
-        loaded = host.open_session(sid).load(traj, seq)
+    if session is not None:
+        session.request = req
+        loaded = session.load(scene_copy(traj), seq)
     body = {
         **_summary(traj),
         "params": req.params_dict(),
@@ -116,25 +121,39 @@ def _gaits_answer(req: SimulateRequest) -> bytes:
     return orjson.dumps(body, option=orjson.OPT_SERIALIZE_NUMPY)
 
 
-def _map_from_result(result: dict) -> SimpleNamespace:
-    """A StabilityMap-like object from its `to_dict()` JSON (as `/api/stability-maps` gives)."""
-    if not isinstance(result, dict):
-        raise HTTPException(422, "body: must be a stability map result object")
-    for key in ("x_values", "y_values", "spectral_radius"):
-        if key not in result:
-            raise HTTPException(422, f"{key}: required (a finished /api/stability-maps result)")
+def _map_from_result(result: StabilityMapResult) -> SimpleNamespace:
+    """A StabilityMap-like object from a validated map result."""
     rho = np.array(
-        [[np.nan if v is None else v for v in row] for row in result["spectral_radius"]],
+        [[np.nan if v is None else v for v in row] for row in result.spectral_radius],
         dtype=float,
     )
     return SimpleNamespace(
-        x_values=np.asarray(result["x_values"], dtype=float),
-        y_values=np.asarray(result["y_values"], dtype=float),
+        x_values=np.asarray(result.x_values, dtype=float),
+        y_values=np.asarray(result.y_values, dtype=float),
         spectral_radius=rho,
-        x_name=result.get("x_name"),
-        y_name=result.get("y_name"),
-        energy=result.get("fixed_value") if result.get("fixed_name") == "energy" else None,
+        x_name=result.x_name,
+        y_name=result.y_name,
+        energy=result.fixed_value if result.fixed_name == "energy" else None,
     )
+
+
+def _map_figure(result: StabilityMapResult, marker_x, marker_y) -> Response:
+    m = _map_from_result(result)
+    marker = None if marker_x is None or marker_y is None else (marker_x, marker_y)
+    fig = figures.stability_map_figure(m, marker=marker)
+    return Response(
+        orjson.dumps(fig, option=orjson.OPT_SERIALIZE_NUMPY), media_type="application/json"
+    )
+
+
+MarkerX = Annotated[
+    float | None,
+    Query(description="Marker: touchdown angle, deg.", allow_inf_nan=False, ge=-1e9, le=1e9),
+]
+MarkerY = Annotated[
+    float | None,
+    Query(description="Marker: stiffness in kN/m (or J).", allow_inf_nan=False, ge=-1e9, le=1e9),
+]
 
 
 def mount(app: FastAPI) -> None:
@@ -149,16 +168,27 @@ def mount(app: FastAPI) -> None:
     async def figures_route(
         req: SimulateRequest,
         request: Request,
-        session: str | None = Query(None, description="Tab session whose 3D scene shows the run."),
-        seq: int = Query(0, ge=0, description="Sequence number; older loads are dropped."),
+        session: str | None = Query(
+            None,
+            description="Tab session whose 3D scene shows the run (needs its token in the "
+            "X-Walker-Session-Token header).",
+        ),  # fmt: skip
+        seq: int = Query(
+            0,
+            ge=0,
+            le=L.MAX_SEQ,
+            description="Sequence number; older loads are dropped. Accepted: 0 <= seq <= 2^53.",
+        ),  # fmt: skip
     ) -> Response:
-        host = getattr(request.app.state, "scene_host", None)
-        sid = _check_sid(session) if session is not None else None
+        tab = authorised_session(request, session) if session is not None else None
         try:
-            body = await run_in_threadpool(_figures_answer, req, host, sid, seq)
+            body = await run_in_threadpool(_figures_answer, req, tab, seq)
         except ValueError as exc:
             raise HTTPException(422, str(exc)) from exc
-        return Response(body, media_type="application/json")
+        response = Response(body, media_type="application/json")
+        if tab is not None:
+            response.headers["Set-Cookie"] = session_cookie(tab.sid, tab.token)
+        return response
 
     @app.post(
         "/api/figures/gaits",
@@ -172,24 +202,36 @@ def mount(app: FastAPI) -> None:
             raise HTTPException(422, str(exc)) from exc
         return Response(body, media_type="application/json")
 
+    @app.get(
+        "/api/figures/stability-map/{job_id}",
+        tags=["dashboard"],
+        summary="Heat-map figure of a finished /api/stability-maps job",
+        responses={
+            404: {"model": ErrorResponse, "description": "No such job."},
+            409: {"model": ErrorResponse, "description": "The job has not finished."},
+        },
+    )
+    async def map_job_figure_route(
+        job_id: str, request: Request, marker_x: MarkerX = None, marker_y: MarkerY = None
+    ) -> Response:
+        """The figure of map job `job_id` (the page asks for it by id; nothing is posted
+        back, so any map the API computes, up to 200 x 200, can be drawn)."""
+        job = runtime(request.app).maps.get(job_id)
+        if job is None:
+            raise HTTPException(
+                404, f"job_id: no stability map job {job_id!r} (unknown or expired)"
+            )
+        if job.status != "finished" or job.result is None:
+            raise HTTPException(409, f"job_id: job {job_id!r} is {job.status}, not finished")
+        result = StabilityMapResult.model_validate(job.result, strict=False)
+        return await run_in_threadpool(_map_figure, result, marker_x, marker_y)
+
     @app.post(
         "/api/figures/stability-map",
         tags=["dashboard"],
-        summary="Heat-map figure of a finished /api/stability-maps result",
+        summary="Heat-map figure of a stability map result posted back (<= 64 KiB)",
     )
     async def map_figure_route(
-        request: Request,
-        marker_x: float | None = Query(None, description="Marker: touchdown angle, deg."),
-        marker_y: float | None = Query(None, description="Marker: stiffness in kN/m (or J)."),
+        result: StabilityMapResult, marker_x: MarkerX = None, marker_y: MarkerY = None
     ) -> Response:
-        try:
-            result = orjson.loads(await request.body())
-        except orjson.JSONDecodeError as exc:
-            raise HTTPException(422, f"body: malformed JSON: {exc}") from exc
-        result = result.get("result", result) if isinstance(result, dict) else result
-        m = _map_from_result(result)
-        marker = None if marker_x is None or marker_y is None else (marker_x, marker_y)
-        fig = figures.stability_map_figure(m, marker=marker)
-        return Response(
-            orjson.dumps(fig, option=orjson.OPT_SERIALIZE_NUMPY), media_type="application/json"
-        )
+        return await run_in_threadpool(_map_figure, result, marker_x, marker_y)

@@ -1,8 +1,11 @@
 """Websocket relay from the app's port to the private viser port (same-origin 3D scene).
 
-The browser's viser client connects to `/viser/ws/{session_id}` on the app; the relay opens
-`ws://127.0.0.1:{viser_port}/session/{session_id}` with the same subprotocol (viser checks its
-version in it) and copies frames both ways until either side closes.
+The browser's viser client connects to `/viser/ws/{session_id}/{token}` on the app (the token
+the page got on its control websocket); `viewer` checks that the session is open, the token is
+its token and it has no viewer yet (a second one is refused, never a replacement), then the
+relay opens `ws://127.0.0.1:{viser_port}/session/{session_id}/{token}` with the same subprotocol
+(viser checks its version in it) and copies frames both ways until either side closes. A
+browser that stops reading is dropped after SEND_TIMEOUT s, so frames never pile up for it.
 """
 
 from __future__ import annotations
@@ -12,6 +15,8 @@ import contextlib
 
 import websockets
 from fastapi import WebSocket, WebSocketDisconnect
+
+from ..api import limits as L
 
 
 class RelayStats:
@@ -52,9 +57,10 @@ async def relay(websocket: WebSocket, upstream_url: str, stats: RelayStats) -> N
     async def viser_to_browser() -> None:
         async for data in upstream:
             if isinstance(data, bytes):
-                await websocket.send_bytes(data)
+                send = websocket.send_bytes(data)
             else:
-                await websocket.send_text(data)
+                send = websocket.send_text(data)
+            await asyncio.wait_for(send, L.SEND_TIMEOUT)  # a tab that stopped reading: dropped
             stats.to_browser += 1
 
     tasks = [asyncio.create_task(browser_to_viser()), asyncio.create_task(viser_to_browser())]
@@ -71,3 +77,23 @@ async def relay(websocket: WebSocket, upstream_url: str, stats: RelayStats) -> N
         with contextlib.suppress(Exception):
             await websocket.close()
         stats.open -= 1
+
+
+async def viewer(websocket: WebSocket, sid: str, token: str, stats: RelayStats) -> None:
+    """`/viser/ws/{sid}/{token}`: relay the tab's own viewer, or refuse (close 4403 / 4409)."""
+    host = getattr(websocket.app.state, "scene_host", None)
+    session = host.authorised(sid, token) if host is not None else None
+    if session is None:
+        await websocket.accept()
+        await websocket.close(code=4403, reason="viewer: unknown session or wrong token")
+        return
+    if session.viewer is not None:
+        await websocket.accept()
+        await websocket.close(code=4409, reason="viewer: this session already has its viewer")
+        return
+    owner = session.viewer = object()
+    try:
+        await relay(websocket, f"ws://127.0.0.1:{host.port}/session/{sid}/{token}", stats)
+    finally:
+        if session.viewer is owner:
+            session.viewer = None

@@ -2,10 +2,13 @@
 
 `SceneHost` owns one `viser.ViserServer` bound to 127.0.0.1 on a free port (reached by the
 browser only through `server.dashboard.relay` on the app's own port) and one animator thread. A
-browser tab is a `Session`, keyed by a random id: its page opens `/api/dashboard/sessions/{id}`
-(control messages) and its viser client connects through `/viser/ws/{id}`; the relay forwards to
-viser's port under the path `/session/{id}`, which is how a viser client is matched to its
-session. Every scene node is added with `client.scene`, so a tab only ever sees its own walker.
+browser tab is a `Session`, keyed by a random id and a server-issued secret token: it exists
+while its page holds the control websocket `/api/dashboard/sessions/{id}` (and for
+SESSION_GRACE_SECONDS after, so a reconnect keeps the run), at most MAX_SESSIONS at once; its
+viser client connects through `/viser/ws/{id}/{token}`, which the relay forwards to viser's port
+as `/session/{id}/{token}`: that is how a viser client is matched to its session (one viewer per
+session; a wrong token gets no scene). Every scene node is added with `client.scene`, so a tab
+only ever sees its own walker.
 
 Scene coordinates: x forward, z up (the model's y), the walker in the plane y = 0. The world
 node is shifted by -x of the mass, so the view follows the walker while the user can still orbit.
@@ -14,14 +17,18 @@ node is shifted by -x of the mass, so the view follows the walker while the user
 from __future__ import annotations
 
 import contextlib
+import hmac
 import math
+import secrets
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 import viser
 
+from ..api import limits as L
 from ..figures import LEG_COLOURS
 
 FRAME_RATE = 60.0  # animation frames per second sent to each tab
@@ -259,6 +266,20 @@ class Session:
     frame_rate: float = FRAME_RATE  # frames/s this tab asked for (its browser keeps up with)
     last_frame: float = 0.0  # perf_counter time of the last frame sent
     lock: threading.RLock = field(default_factory=threading.RLock)
+    token: str = field(default_factory=lambda: secrets.token_urlsafe(24))  # the tab's secret
+    owner: object | None = None  # the control connection that holds the session
+    viewer: object | None = None  # the relay connection of its 3D viewer
+    expires: float | None = None  # monotonic time it is deleted at (no control connection)
+    exporting: bool = False  # a 3D animation export is running
+    request: object | None = None  # the SimulateRequest of the loaded run (for downloads)
+    on_change: Callable[[], None] = lambda: None  # wakes the animator
+
+    def token_matches(self, token: str | None) -> bool:
+        return token is not None and hmac.compare_digest(token.encode(), self.token.encode())
+
+    def wants_frames(self) -> bool:
+        """Whether the animator has anything to do for this tab (its time runs)."""
+        return self.playing and self.traj is not None
 
     @property
     def t_end(self) -> float:
@@ -272,12 +293,14 @@ class Session:
             self.traj, self.seq = traj, seq
             self.t = min(self.t, self.t_end) if self.drawing is not None else 0.0
             self._rebuild()
-            return True
+        self.on_change()
+        return True
 
     def attach(self, client) -> None:
         with self.lock:
             self.client = client
             self._rebuild()
+        self.on_change()
 
     def detach(self, client) -> None:
         with self.lock:
@@ -312,6 +335,7 @@ class Session:
                 if self.t >= self.t_end:
                     self.t = 0.0
                 self.playing = True
+                self.on_change()
             elif kind == "pause":
                 self.playing = False
             elif kind == "speed":
@@ -328,8 +352,9 @@ class Session:
                 self.t = min(max(t, 0.0), self.t_end)
                 self._draw()
             else:
+                shown = repr(kind) if len(repr(kind)) <= 40 else repr(kind)[:37] + "..."
                 raise ValueError(
-                    f"unknown control message type {kind!r}: "
+                    f"type: unknown control message type {shown}: "
                     "need play, pause, speed, loop, seek or fps"
                 )
 
@@ -374,11 +399,19 @@ class Session:
 class SceneHost:
     """The viser server, the sessions and the animator thread (start() / stop())."""
 
-    def __init__(self, frame_rate: float = FRAME_RATE) -> None:
+    def __init__(
+        self,
+        frame_rate: float = FRAME_RATE,
+        max_sessions: int = L.MAX_SESSIONS,
+        grace_seconds: float = L.SESSION_GRACE_SECONDS,
+    ) -> None:
         self.frame_rate = frame_rate
+        self.max_sessions = max_sessions
+        self.grace_seconds = grace_seconds
         self.sessions: dict[str, Session] = {}
-        self._lock = threading.Lock()
+        self._lock = threading.RLock()
         self._stop = threading.Event()
+        self._wake = threading.Event()  # set when a session may have frames to draw
         self.server: viser.ViserServer | None = None
         self._thread: threading.Thread | None = None
         self.frame_seconds = 0.0  # total time spent drawing frames, s (for benchmarks)
@@ -405,6 +438,7 @@ class SceneHost:
 
     def stop(self) -> None:
         self._stop.set()
+        self._wake.set()
         if self._thread is not None:
             self._thread.join(timeout=5)
             self._thread = None
@@ -414,48 +448,92 @@ class SceneHost:
             self.server = None
         self.sessions.clear()
 
-    # ----- sessions -----
-    def open_session(self, sid: str) -> Session:
+    # ----- sessions (their lifecycle) -----
+    def connect(self, sid: str, token: str | None, owner: object) -> Session:
+        """The session for a new control connection `owner`: a new one (with a new token), or
+        the one it left within the grace time if `token` is its token. SessionRefused if the id
+        is held by a live connection or by another tab's token, or MAX_SESSIONS are open."""
         with self._lock:
             session = self.sessions.get(sid)
-            if session is None:
-                session = self.sessions[sid] = Session(sid)
-                self._attach_waiting_client(session)
+            if (
+                session is not None
+                and session.expires is not None
+                and (time.monotonic() >= session.expires)
+            ):
+                self._drop(session)
+                session = None
+            if session is not None:
+                if session.owner is not None:
+                    raise SessionRefused(4409, "session: this id is open in another connection")
+                if not session.token_matches(token):
+                    raise SessionRefused(4403, "session: wrong token for this id")
+                session.owner, session.expires = owner, None
+                return session
+            if len(self.sessions) >= self.max_sessions:
+                raise SessionRefused(
+                    4429, f"session: the server already has {self.max_sessions} tabs open (at "
+                    "most that many at once); close a tab or try again later",
+                )  # fmt: skip
+            session = self.sessions[sid] = Session(sid, on_change=self._wake.set)
+            session.owner = owner
             return session
 
-    def close_session(self, sid: str) -> None:
+    def release(self, session: Session, owner: object) -> None:
+        """Control connection `owner` closed: its session (only if it still owns it) is kept
+        SESSION_GRACE_SECONDS for a reconnect, then deleted by `expire`."""
         with self._lock:
-            session = self.sessions.pop(sid, None)
-        if session is not None and session.client is not None:
-            client = session.client
+            if session.owner is not owner:
+                return
+            session.owner = None
+            session.expires = time.monotonic() + self.grace_seconds
+
+    def expire(self, sid: str) -> None:
+        """Delete the session `sid` if its grace time is over (and nobody reconnected)."""
+        with self._lock:
+            session = self.sessions.get(sid)
+            if session is None or session.expires is None or time.monotonic() < session.expires:
+                return
+            self._drop(session)
+
+    def _drop(self, session: Session) -> None:
+        """Forget a session and clear its viewer's scene (the lock is held)."""
+        if self.sessions.get(session.sid) is session:
+            del self.sessions[session.sid]
+        client = session.client
+        if client is not None:
             session.detach(client)
             if self.server is not None and client.client_id in self.server.get_clients():
                 with contextlib.suppress(Exception):
                     client.scene.reset()
 
+    def close_all(self) -> None:
+        with self._lock:
+            for session in list(self.sessions.values()):
+                self._drop(session)
+
     def get(self, sid: str) -> Session | None:
         return self.sessions.get(sid)
 
-    def _session_id_of(self, client) -> str | None:
-        """The session id in the path the relay connected with (`/session/{id}`)."""
+    def authorised(self, sid: str, token: str | None) -> Session | None:
+        """The session if `token` is its token (else None: unknown id or wrong token)."""
+        session = self.sessions.get(sid)
+        return session if session is not None and session.token_matches(token) else None
+
+    def _path_of(self, client) -> tuple[str, str] | None:
+        """(session id, token) from the path the relay connected with (`/session/{id}/{token}`)."""
         conn = self.server._websock_server._live_connections.get(client.client_id)
         path = getattr(getattr(conn, "request", None), "path", "") or ""
         prefix = "/session/"
-        return path[len(prefix) :].split("?")[0] if path.startswith(prefix) else None
+        if not path.startswith(prefix):
+            return None
+        sid, _, token = path[len(prefix) :].split("?")[0].partition("/")
+        return sid, token
 
     def _on_connect(self, client) -> None:
-        sid = self._session_id_of(client)
-        with self._lock:
-            session = self.sessions.get(sid) if sid else None
+        found = self._path_of(client)
+        session = self.authorised(*found) if found else None
         if session is not None:
             session.attach(client)
-
-    def _attach_waiting_client(self, session: Session) -> None:
-        if self.server is None:
-            return
-        for client in self.server.get_clients().values():
-            if self._session_id_of(client) == session.sid:
-                session.attach(client)
 
     def _on_disconnect(self, client) -> None:
         for session in list(self.sessions.values()):
@@ -466,15 +544,34 @@ class SceneHost:
 
     # ----- animation -----
     def _animate(self) -> None:
+        """Draw every tab that has something to draw, FRAME_RATE times a second; with none (no
+        tab, or all paused, finished or without a viewer) sleep until one may (~0 % CPU)."""
         period = 1.0 / self.frame_rate
         last = time.perf_counter()
         while not self._stop.is_set():
             now = time.perf_counter()
             dt, last = now - last, now
-            for session in list(self.sessions.values()):
+            busy = [s for s in list(self.sessions.values()) if s.wants_frames()]
+            if not busy:
+                self._wake.clear()
+                if not any(s.wants_frames() for s in list(self.sessions.values())):
+                    self._wake.wait(1.0)
+                last = time.perf_counter()
+                continue
+            for session in busy:
                 try:
                     session.advance(dt)
                 except Exception:  # a tab that vanished mid-frame: its session closes soon
                     continue
             self.frame_seconds += time.perf_counter() - now
             self._stop.wait(max(0.0, period - (time.perf_counter() - now)))
+
+
+class SessionRefused(Exception):
+    """A control connection that may not have the session: `code` is its websocket close code
+    (4403 wrong token, 4409 id in use, 4429 too many sessions)."""
+
+    def __init__(self, code: int, reason: str) -> None:
+        super().__init__(reason)
+        self.code = code
+        self.reason = reason

@@ -18,7 +18,7 @@ from .common import (
     StartOut,
 )
 from .gaits import Complex, ConvergenceOut, GaitOut, GaitsRequest, GaitsResponse
-from .maps import GridAxis, MapJob, StabilityMapRequest
+from .maps import GridAxis, MapJob, StabilityMapRequest, StabilityMapResult
 from .simulate import (
     EnergyOut,
     EventOut,
@@ -53,6 +53,7 @@ __all__ = [
     "SimulateRequest",
     "SimulateResponse",
     "StabilityMapRequest",
+    "StabilityMapResult",
     "StartIn",
     "StartOut",
     "sample_count",

@@ -100,3 +100,39 @@ class MapJob(BaseModel):
     request: StabilityMapRequest
     error: str | None = None
     result: dict | None = None
+
+
+class StabilityMapResult(BaseModel):
+    """A finished map's `result` (as GET /api/stability-maps/{id} gives it), enough to draw it:
+    the two axes and the spectral radius on the grid, shaped [x][y] (as the API gives it) or
+    [y][x]; null cells have no gait. Other fields of the result are accepted and ignored."""
+
+    model_config = ConfigDict(extra="ignore", strict=True)
+
+    x_values: list[float] = Field(
+        min_length=1, max_length=L.MAX_MAP_AXIS, description="First axis (touchdown angle, deg)."
+    )
+    y_values: list[float] = Field(
+        min_length=1, max_length=L.MAX_MAP_AXIS, description="Second axis (N/m or J)."
+    )
+    spectral_radius: list[list[float | None]] = Field(
+        min_length=1, max_length=L.MAX_MAP_AXIS,
+        description="Per cell; len(x_values) rows of len(y_values) (or the transpose).",
+    )  # fmt: skip
+    x_name: Literal["touchdown_angle"] = "touchdown_angle"
+    y_name: Literal["stiffness", "energy"] = "stiffness"
+    fixed_name: Literal["stiffness", "energy"] | None = None
+    fixed_value: float | None = Field(None, allow_inf_nan=False)
+
+    @model_validator(mode="after")
+    def _shape(self) -> StabilityMapResult:
+        nx, ny = len(self.x_values), len(self.y_values)
+        rows = len(self.spectral_radius)
+        widths = {len(row) for row in self.spectral_radius}
+        if (rows, widths) not in ((nx, {ny}), (ny, {nx})):
+            got = f"{rows} rows of {sorted(widths)} values"
+            raise ValueError(
+                f"spectral_radius: shape must be len(x_values) x len(y_values) = {nx} x {ny} "
+                f"(or {ny} x {nx}); got {got}"
+            )
+        return self
