@@ -61,7 +61,7 @@ def _strict_json(text: str):
 async def test_health(client):
     r = await client.get("/api/health")
     assert r.status_code == 200
-    assert r.json() == {"status": "ok", "version": walker_core.__version__}
+    assert r.json() == {"status": "ok", "version": walker_core.__version__, "maps": "ok"}
 
 
 async def test_defaults_are_the_assignments_with_ranges(client):

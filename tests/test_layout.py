@@ -24,7 +24,14 @@ ALLOWED: dict[str, set[str]] = {
     "server.cli": {"walker_core", "server.api", "server.app", "server.figures", "server.report"},
 }
 #: what the dashboard may use of the API: its request models and its JSON encoding, no routes
-DASHBOARD_USES_OF_API = {"server.api.schemas", "server.api.encoding"}
+DASHBOARD_USES_OF_API = {
+    "server.api.schemas",
+    "server.api.encoding",
+    "server.api.limits",  # every documented bound (sessions, exports) lives in one module
+    "server.api.cache",  # held_bytes: a session's run is bounded by the same byte count
+    "server.api.flow",  # large downloads share the API's bytes-in-flight budget and sends
+    "server.api.runtime",  # the map figure of a finished job is read from the job table by id
+}
 
 
 def _module_name(path: Path) -> str:

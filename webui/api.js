@@ -2,13 +2,20 @@
 
 export class ApiError extends Error {}
 
+// () => Promise<token> of this tab's session (set by session.js); a request that names the
+// session (`?session=`) carries the token in X-Walker-Session-Token
+let sessionToken = null;
+export function setSessionToken(get) { sessionToken = get; }
+
 /** fetch JSON; throws ApiError with the server's `detail` (or "unreachable"), AbortError as is. */
 export async function requestJSON(path, { method = "GET", body, signal } = {}) {
   let response;
+  const headers = body === undefined ? {} : { "Content-Type": "application/json" };
+  if (sessionToken && /[?&]session=/.test(path)) headers["X-Walker-Session-Token"] = await sessionToken();
   try {
     response = await fetch(path, {
       method,
-      headers: body === undefined ? {} : { "Content-Type": "application/json" },
+      headers,
       body: body === undefined ? undefined : JSON.stringify(body),
       signal,
     });

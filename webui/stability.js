@@ -1,4 +1,5 @@
-// The stability-map panel: computed on demand by /api/stability-maps (with progress), cached;
+// The stability-map panel: computed on demand by /api/stability-maps (with progress), drawn by
+// GET /api/figures/stability-map/{job id}, the job id cached per request;
 // a click on a cell sets the touchdown angle and stiffness sliders.
 
 import { requestJSON } from "./api.js";
@@ -17,7 +18,7 @@ export class StabilityMap {
   constructor({ onPick, onError }) {
     this.onPick = onPick;
     this.onError = onError;
-    this.cache = new Map(); // request JSON -> map result
+    this.cache = new Map(); // request JSON -> finished job id
     this.el = document.getElementById("stability-map");
     this.progress = document.getElementById("map-progress");
     this.status = document.getElementById("map-status");
@@ -55,8 +56,8 @@ export class StabilityMap {
     const key = JSON.stringify(body);
     this.running = key;
     try {
-      let result = this.cache.get(key);
-      if (!result) {
+      let jobId = this.cache.get(key);
+      if (!jobId) {
         this.progress.hidden = false;
         this.progress.value = 0;
         this.status.textContent = "starting...";
@@ -69,11 +70,18 @@ export class StabilityMap {
           job = await requestJSON(`/api/stability-maps/${job.id}`);
         }
         if (job.status !== "finished") throw new Error(`stability map ${job.status}: ${job.error || "no result"}`);
-        result = job.result;
-        this.cache.set(key, result);
+        jobId = job.id;
+        this.cache.set(key, jobId);
       }
       const m = this.marker || [params.touchdown_angle, params.stiffness / 1000];
-      const fig = await requestJSON(`/api/figures/stability-map?marker_x=${m[0]}&marker_y=${m[1]}`, { method: "POST", body: result });
+      // the figure of the finished job, by its id (the map itself is never posted back)
+      let fig;
+      try {
+        fig = await requestJSON(`/api/figures/stability-map/${encodeURIComponent(jobId)}?marker_x=${m[0]}&marker_y=${m[1]}`);
+      } catch (err) {
+        this.cache.delete(key); // expired on the server: computed again on the next press
+        throw err;
+      }
       await Plotly.react(this.el, fig.data, fig.layout, { responsive: true, displaylogo: false,
         toImageButtonOptions: { format: "png", filename: "walker-stability-map", scale: 2 } });
       if (!this.el._walkerBound) {
