@@ -415,6 +415,7 @@ class SceneHost:
         self.server: viser.ViserServer | None = None
         self._thread: threading.Thread | None = None
         self.frame_seconds = 0.0  # total time spent drawing frames, s (for benchmarks)
+        self.ticks = 0  # animator loop iterations (an idle server makes about one a second)
 
     @property
     def port(self) -> int:
@@ -549,6 +550,7 @@ class SceneHost:
         period = 1.0 / self.frame_rate
         last = time.perf_counter()
         while not self._stop.is_set():
+            self.ticks += 1
             now = time.perf_counter()
             dt, last = now - last, now
             busy = [s for s in list(self.sessions.values()) if s.wants_frames()]
