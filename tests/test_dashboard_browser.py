@@ -73,6 +73,13 @@ def _status(base_url: str) -> dict:
     return json.loads(urllib.request.urlopen(base_url + "/api/dashboard/status").read())
 
 
+def _own_state(tab) -> dict:
+    """The tab's own session, as only it may read it (its session cookie carries the token)."""
+    return tab.js(
+        "fetch(`/api/dashboard/sessions/${walkerDashboard.sid}/state`).then(r => r.json())"
+    )
+
+
 def _gaits_available() -> bool:
     try:
         from walker_core import find_gaits  # noqa: F401
@@ -260,8 +267,7 @@ def test_a_fall_is_a_result_in_the_readout_panels_and_scene(tab, base_url):
     out = tab.page.inner_text("#outcome")
     assert out.startswith("fell after")
     assert "fell at t" in tab.js("document.getElementById('fig3').layout.title.text")
-    sid = tab.js("walkerDashboard.sid")
-    detail = _status(base_url)["session_detail"][sid]
+    detail = _own_state(tab)
     assert detail["status"] == "fell" and detail["outcome_label"]
 
 
@@ -307,8 +313,7 @@ def test_two_tabs_stay_independent(browser, base_url):
         a.slide("stiffness", 20)
         a.page.click("#play")  # pause a only
         a.page.wait_for_function("!walkerDashboard.playing", timeout=15_000)
-        detail = _status(base_url)["session_detail"]
-        da, db = detail[a.js("walkerDashboard.sid")], detail[b.js("walkerDashboard.sid")]
+        da, db = _own_state(a), _own_state(b)
         assert da["params"]["stiffness"] == 20000.0 and db["params"]["stiffness"] == 10000.0
         assert not da["playing"] and db["playing"]
         assert b.value("stiffness") == 10.0
@@ -326,6 +331,17 @@ def test_clicking_a_stability_map_cell_sets_the_sliders(tab):
               "fixed_value": 810.0}  # fmt: skip
     job = {"id": "stand-in", "status": "finished", "done": 6, "total": 6, "result": result}
     tab.page.route("**/api/stability-maps", lambda route: route.fulfill(json=job))
+    # the page asks for the figure of the job by its id: drawn by the server from the stand-in
+    fig = json.loads(
+        urllib.request.urlopen(
+            urllib.request.Request(
+                tab.page.url.split("?")[0].rstrip("/") + "/api/figures/stability-map",
+                data=json.dumps(result).encode(),
+                headers={"Content-Type": "application/json"},
+            )
+        ).read()
+    )
+    tab.page.route("**/api/figures/stability-map/stand-in?*", lambda r: r.fulfill(json=fig))
     tab.page.click("#map-compute")
     tab.page.wait_for_function(
         "document.getElementById('stability-map').data?.length >= 3", timeout=20_000
@@ -366,7 +382,7 @@ def test_sessions_end_cleanly_when_tabs_close(browser, base_url):
 
 
 def _wait_idle(base_url: str) -> dict:
-    for _ in range(100):
+    for _ in range(300):  # a closed tab's session lives on for its grace time (10 s)
         status = _status(base_url)
         if status["sessions"] == status["viser_clients"] == status["relays"] == 0:
             return status

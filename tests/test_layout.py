@@ -31,6 +31,7 @@ DASHBOARD_USES_OF_API = {
     "server.api.cache",  # held_bytes: a session's run is bounded by the same byte count
     "server.api.flow",  # large downloads share the API's bytes-in-flight budget and sends
     "server.api.runtime",  # the map figure of a finished job is read from the job table by id
+    "server.api.security",  # the viser client page's own Content-Security-Policy
 }
 
 

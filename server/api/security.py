@@ -43,6 +43,11 @@ CSP = (
     "worker-src 'self' blob:; frame-src 'self'; frame-ancestors 'self'; object-src 'none'; "
     "base-uri 'self'; form-action 'self'"
 )
+#: The viser client page (/viser/): the same, except that its single-file build is one inline
+#: loader that decompresses the client with WebAssembly and inserts it as an inline module, so
+#: inline scripts and WebAssembly compilation are allowed there (still nothing from elsewhere;
+#: the page is a static file of the viser package, with no content from requests).
+VISER_CSP = CSP.replace("script-src 'self'", "script-src 'self' 'unsafe-inline' 'wasm-unsafe-eval'")
 _HEADERS = [
     (b"x-content-type-options", b"nosniff"),
     (b"x-frame-options", b"SAMEORIGIN"),

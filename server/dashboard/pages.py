@@ -12,6 +12,7 @@ from fastapi import FastAPI, Request, WebSocket
 from fastapi.responses import FileResponse, RedirectResponse
 from fastapi.staticfiles import StaticFiles
 
+from ..api.security import VISER_CSP
 from . import relay
 
 WEBUI_DIR = (Path(__file__).parent.parent / "webui").resolve()  # server/webui -> ../webui
@@ -41,7 +42,10 @@ def mount(app: FastAPI) -> None:
 
     @app.get("/viser/", include_in_schema=False)
     async def viser_client() -> FileResponse:
-        return FileResponse(VISER_CLIENT, headers={"Cache-Control": "public, max-age=3600"})
+        return FileResponse(
+            VISER_CLIENT,
+            headers={"Cache-Control": "public, max-age=3600", "Content-Security-Policy": VISER_CSP},
+        )
 
     @app.websocket("/viser/ws/{sid}/{token}")
     async def viser_ws(websocket: WebSocket, sid: str, token: str) -> None:
