@@ -23,15 +23,19 @@ ALLOWED: dict[str, set[str]] = {
     "server.app": {"walker_core", "server.api", "server.dashboard"},
     "server.cli": {"walker_core", "server.api", "server.app", "server.figures", "server.report"},
 }
-#: what the dashboard may use of the API: its request models and its JSON encoding, no routes
+#: what the dashboard may use of the API, never its routes: the request models and JSON encoding,
+#: the server-wide limits, byte accounting (cache.held_bytes), bounded streaming (flow) and
+#: security headers, the same simulate call as POST /api/simulate (one place maps a request to
+#: walker_core), and the app's runtime (to draw the figure of a finished map job by its id)
 DASHBOARD_USES_OF_API = {
     "server.api.schemas",
     "server.api.encoding",
-    "server.api.limits",  # every documented bound (sessions, exports) lives in one module
-    "server.api.cache",  # held_bytes: a session's run is bounded by the same byte count
-    "server.api.flow",  # large downloads share the API's bytes-in-flight budget and sends
-    "server.api.runtime",  # the map figure of a finished job is read from the job table by id
-    "server.api.security",  # the viser client page's own Content-Security-Policy
+    "server.api.limits",
+    "server.api.cache",
+    "server.api.flow",
+    "server.api.security",
+    "server.api.simulate",
+    "server.api.runtime",
 }
 
 
@@ -106,7 +110,7 @@ def test_imports_point_one_way():
     assert not bad, "imports against the layout:\n" + "\n".join(bad)
 
 
-def test_dashboard_uses_only_the_api_schemas_and_encoding():
+def test_dashboard_uses_only_the_apis_shared_pieces():
     used = {
         target
         for path in (ROOT / "server" / "dashboard").rglob("*.py")
