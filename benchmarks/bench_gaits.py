@@ -6,7 +6,7 @@ Times, in one run:
    in every cell (process pool, one worker per core);
 3. a 10 x 10 sub-grid of the same map (every 10th cell) through the SAME search source
    (`walker_core._gait_kernels.bind`) driven by a scipy `solve_ivp` step map (DOP853,
-   rtol = atol = 1e-10, terminal events; `benchmarks/_scipy_step.py`), in a process pool of the
+   rtol = atol = 1e-10, terminal events; `tests/reference_step.py`), in a process pool of the
    same size, and the same 10 x 10 sub-grid through the compiled search;
 and prints the ratios and the cell-by-cell agreement of the two.
 
@@ -26,10 +26,9 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from _scipy_step import scipy_vlo_step  # noqa: E402
-
+from tests.reference_step import scipy_vlo_step  # noqa: E402
 from walker_core import WalkerParams, find_gaits, return_map, stability_map  # noqa: E402
 from walker_core import _gait_kernels as gk  # noqa: E402
 from walker_core import gaits as gaits_module  # noqa: E402

@@ -22,6 +22,8 @@ from walker_core import (
 from walker_core import _gait_kernels as gk
 from walker_core.gaits import eigenvalues_of, floquet_jacobian, section_multipliers
 
+from .reference_step import scipy_attractor, scipy_brute_force_gaits, scipy_gait
+
 ASSIGNMENT = WalkerParams()  # 68 deg, 10 kN/m, 810 J
 OTHER = WalkerParams(touchdown_angle=69.0, stiffness=14000.0, energy=816.0)
 
@@ -46,10 +48,53 @@ def test_assignment_has_one_stable_asymmetric_and_two_unstable_symmetric_gaits(g
     assert not gaits[0].symmetric and abs(gaits[0].dy) > 0.1
     assert all(g.symmetric and not g.stable for g in gaits[1:])
     g = gaits[0]
-    assert abs(g.y - 0.968514) < 1e-5 and abs(g.dy - 0.160419) < 1e-5
-    assert abs(g.spectral_radius - 0.894897) < 1e-5
     # complex pair of multipliers, inside the unit circle
     assert g.eigenvalues[0] == np.conj(g.eigenvalues[1]) and abs(g.eigenvalues[0].imag) > 0.1
+
+
+@pytest.fixture(scope="module")
+def scipy_gaits():
+    """The gaits of ASSIGNMENT and OTHER from the independent scipy step map
+    (tests/reference_step.py): Newton from every walking state of an 8 x 8 grid."""
+    out = {}
+    for p in (ASSIGNMENT, OTHER):
+        par = p.as_array()
+        found = scipy_brute_force_gaits(par, p.energy)
+        out[p] = [scipy_gait(par, p.energy, y, dy) for y, dy in found]
+    return out
+
+
+def test_every_gait_agrees_with_the_independent_scipy_map(gaits, other_gaits, scipy_gaits):
+    """Same gaits (no more, no fewer) as a brute-force Newton on the scipy step map, with the same
+    VLO state, step duration and length, double-support fraction and multipliers."""
+    for p, gs in ((ASSIGNMENT, gaits), (OTHER, other_gaits)):
+        ref = scipy_gaits[p]
+        assert len(gs) == len(ref) > 0
+        for g in gs:
+            match = [r for r in ref if abs(r["y"] - g.y) < 1e-7 and abs(r["dy"] - g.dy) < 1e-7]
+            assert len(match) == 1, (g, ref)
+            r = match[0]
+            # the scipy map is integrated at 1e-10 and its Newton stops at |P(s) - s| < 1e-9
+            assert abs(g.y - r["y"]) < 1e-8 and abs(g.dy - r["dy"]) < 2e-8
+            assert abs(g.dx - r["dx"]) < 1e-8
+            assert abs(g.step_duration - r["step_duration"]) < 1e-8
+            assert abs(g.step_length - r["step_length"]) < 1e-8
+            assert abs(g.mean_speed - r["step_length"] / r["step_duration"]) < 1e-8
+            assert abs(g.double_support_fraction - r["double_support_fraction"]) < 1e-8
+            assert np.abs(np.array(g.eigenvalues) - np.array(r["eigenvalues"])).max() < 1e-6
+            assert abs(g.spectral_radius - r["spectral_radius"]) < 1e-6
+            assert g.stable == (r["spectral_radius"] < 1.0)
+            assert g.symmetric == (abs(r["dy"]) < 1e-7)
+
+
+def test_the_stable_gait_is_where_the_scipy_map_settles(gaits):
+    """Forward iteration of the scipy map from the assignment's start (y = 0.97 m, dy = 0 at VLO)
+    settles on gaits[0] (the README's 0.968514 m, +0.160419 m/s, rho = 0.894897)."""
+    par = ASSIGNMENT.as_array()
+    y, dy = scipy_attractor(par, ASSIGNMENT.energy, 0.97, 0.0)
+    assert abs(gaits[0].y - y) < 1e-9 and abs(gaits[0].dy - dy) < 1e-8
+    ref = scipy_gait(par, ASSIGNMENT.energy, y, dy)
+    assert abs(gaits[0].spectral_radius - ref["spectral_radius"]) < 1e-6
 
 
 def test_fixed_points_map_to_themselves_within_1e_10(gaits, other_gaits):
@@ -130,6 +175,14 @@ def test_gait_fields_and_trajectory(gaits):
         assert abs(g.mean_speed - traj.metrics.mean_speed) < 1e-6
         assert 0.0 < g.double_support_fraction < 1.0
         assert 0.5 < g.peak_vertical_force < 3.0
+        # ... and it is the largest k (l0 - l) y / l of a standing leg, recomputed from the path
+        p = g.params
+        peaks = []
+        for leg in traj.legs:
+            on = leg.in_contact
+            length = np.hypot(traj.x[on] - leg.foot_x[on], traj.y[on])
+            peaks.append((p.stiffness * (p.rest_length - length) * traj.y[on] / length).max())
+        assert abs(g.peak_vertical_force - max(peaks) / p.body_weight) < 1e-9
         assert len(traj.events) == 2  # one touchdown, one take-off
         d = g.to_dict()
         json.dumps(d, allow_nan=False)
