@@ -1,6 +1,8 @@
 """Stability maps: cell-by-cell agreement with find_gaits, reproducibility, executors (process
 pool, threads, dask LocalCluster), progress, cancellation, exports, validation, CLI."""
 
+import csv
+import io
 import json
 import threading
 from concurrent.futures import ThreadPoolExecutor
@@ -18,9 +20,19 @@ from walker_core import (
     stability_map,
     stability_map_energy,
 )
+from walker_core import _gait_kernels as codes
 
-ANGLES = [64.0, 68.0, 72.0]
-STIFFNESSES = [8000.0, 14000.0]
+from .reference_step import (
+    scipy_attractor,
+    scipy_brute_force_gaits,
+    scipy_gait,
+    scipy_outcomes,
+)
+
+# at 816 J these 3 x 3 cells hold every class: (k, alpha) = (5000, 60) unstable_walking,
+# (5000, 68) no_walking, (5000, 80) running, (10000, 68) stable_walking, (30000, 60) running, ...
+ANGLES = [60.0, 68.0, 80.0]
+STIFFNESSES = [5000.0, 10000.0, 30000.0]
 
 
 @pytest.fixture(scope="module")
@@ -35,7 +47,7 @@ def test_map_shape_and_axes(small_map):
     assert m.fixed_name == "energy" and m.fixed_value == 816.0
     for name in ("spectral_radius", "n_gaits", "n_stable", "stable_speed",
                  "stable_step_duration", "classification"):  # fmt: skip
-        assert getattr(m, name).shape == (2, 3)
+        assert getattr(m, name).shape == (3, 3)
     assert m.classification.dtype == np.int8
     assert not m.spectral_radius.flags.writeable
 
@@ -44,7 +56,8 @@ def test_each_cell_matches_find_gaits(small_map):
     m = small_map
     for i, k in enumerate(STIFFNESSES):
         for j, a in enumerate(ANGLES):
-            gaits = find_gaits(WalkerParams(touchdown_angle=a, stiffness=k, energy=816.0))
+            p = WalkerParams(touchdown_angle=a, stiffness=k, energy=816.0)
+            gaits = find_gaits(p)
             assert m.n_gaits[i, j] == len(gaits)
             stable = [g for g in gaits if g.stable]
             assert m.n_stable[i, j] == len(stable)
@@ -58,10 +71,34 @@ def test_each_cell_matches_find_gaits(small_map):
                 assert m.stable_speed[i, j] == stable[0].mean_speed
                 assert m.stable_step_duration[i, j] == stable[0].step_duration
             else:
-                assert np.isnan(m.stable_speed[i, j])
-                assert cls == ("unstable_walking" if gaits else cls)
-                assert cls != "stable_walking"
-    assert (m.classification == CLASSIFICATIONS.index("stable_walking")).any()
+                assert np.isnan(m.stable_speed[i, j]) and np.isnan(m.stable_step_duration[i, j])
+                if gaits:
+                    assert cls == "unstable_walking"
+                else:
+                    assert cls in ("running", "no_walking")
+    assert set(m.classification_names().ravel()) == set(CLASSIFICATIONS)
+
+
+def test_cells_without_gaits_are_classified_by_the_independent_scipy_map(small_map):
+    """A cell without gaits is `running` when, from a 9 x 9 grid of VLO states, no step of the
+    scipy map (tests/reference_step.py) is a walking step and some have a flight phase, and
+    `no_walking` otherwise; a brute-force Newton on the scipy map finds no gait there either."""
+    m = small_map
+    seen = set()
+    for i, k in enumerate(STIFFNESSES):
+        for j, a in enumerate(ANGLES):
+            if m.n_gaits[i, j]:
+                continue
+            p = WalkerParams(touchdown_angle=a, stiffness=k, energy=816.0)
+            par = p.as_array()
+            outcomes = scipy_outcomes(par, p.energy)
+            walking = sum(code == codes.OK for _, _, code, _ in outcomes)
+            flying = sum(flight > 0.0 for *_, flight in outcomes)
+            expected = "running" if walking == 0 and flying > 0 else "no_walking"
+            assert CLASSIFICATIONS[m.classification[i, j]] == expected, (a, k)
+            assert scipy_brute_force_gaits(par, p.energy) == [], (a, k)
+            seen.add(expected)
+    assert seen == {"running", "no_walking"}
 
 
 def test_map_is_reproducible_with_another_executor(small_map):
@@ -107,8 +144,14 @@ def test_energy_map_axes():
     assert m.x_name == "touchdown_angle" and m.y_name == "energy"
     assert m.fixed_name == "stiffness" and m.fixed_value == 10000.0
     assert m.shape == (3, 2)
-    # the assignment's cell (68 deg, 810 J) has the stable asymmetric gait
-    assert m.n_stable[1, 1] >= 1 and abs(m.spectral_radius[1, 1] - 0.894897) < 1e-5
+    # the assignment's cell (68 deg, 810 J) has the stable asymmetric gait: where the independent
+    # scipy map settles from the assignment's start, with its multipliers
+    p = WalkerParams()
+    y, dy = scipy_attractor(p.as_array(), p.energy, 0.97, 0.0)
+    ref = scipy_gait(p.as_array(), p.energy, y, dy)
+    assert m.n_stable[1, 1] >= 1 and abs(m.spectral_radius[1, 1] - ref["spectral_radius"]) < 1e-6
+    assert abs(m.stable_step_duration[1, 1] - ref["step_duration"]) < 1e-8
+    assert abs(m.stable_speed[1, 1] - ref["step_length"] / ref["step_duration"]) < 1e-8
 
 
 def test_dask_local_cluster(small_map):
@@ -122,28 +165,56 @@ def test_dask_local_cluster(small_map):
         calls = []
         m = stability_map(816.0, ANGLES, STIFFNESSES, executor=client,
                           progress=lambda d, t: calls.append(d))  # fmt: skip
-    assert calls[-1] == 6
+    assert calls[-1] == 9
     assert np.array_equal(m.spectral_radius, small_map.spectral_radius, equal_nan=True)
     assert np.array_equal(m.classification, small_map.classification)
 
 
-def test_exports(small_map, tmp_path):
+def _same(a, b) -> bool:
+    return np.array_equal(np.asarray(a, dtype=float), np.asarray(b, dtype=float), equal_nan=True)
+
+
+def test_exports_round_trip(small_map, tmp_path):
+    """Every array comes back from JSON, CSV and npz with its values (NaN <-> null / empty)."""
     m = small_map
+    names = ("spectral_radius", "n_gaits", "n_stable", "stable_speed", "stable_step_duration",
+             "classification")  # fmt: skip
     d = json.loads(m.to_json())
     assert d["x_values"] == ANGLES and d["y_values"] == STIFFNESSES
     assert d["classifications"] == list(CLASSIFICATIONS)
-    assert len(d["spectral_radius"]) == 2 and len(d["spectral_radius"][0]) == 3
+    assert (d["x_name"], d["y_name"], d["fixed_name"], d["fixed_value"]) == (
+        "touchdown_angle", "stiffness", "energy", 816.0)  # fmt: skip
+    for name in names:
+        back = [[np.nan if v is None else v for v in row] for row in d[name]]
+        assert _same(back, getattr(m, name)), name
     flat = [v for row in d["spectral_radius"] for v in row]
     assert all(v is None or isinstance(v, float) for v in flat)
-    assert (None in flat) == bool(np.isnan(m.spectral_radius).any())
-    csv = m.to_csv().splitlines()
-    assert csv[0].startswith("touchdown_angle,stiffness,energy,spectral_radius")
-    assert len(csv) == 1 + 6
+    assert None in flat  # the no_walking and running cells
+
+    rows = list(csv.DictReader(io.StringIO(m.to_csv())))
+    assert len(rows) == 9
+    assert list(rows[0])[:4] == ["touchdown_angle", "stiffness", "energy", "spectral_radius"]
+    for r in rows:
+        i, j = STIFFNESSES.index(float(r["stiffness"])), ANGLES.index(float(r["touchdown_angle"]))
+        assert float(r["energy"]) == 816.0
+        for name in names:
+            value = float(r[name]) if r[name] else np.nan
+            assert _same(value, getattr(m, name)[i, j]) or abs(
+                value - getattr(m, name)[i, j]
+            ) <= 1e-11 * abs(value), (name, r)
+        assert r["classification_name"] == CLASSIFICATIONS[m.classification[i, j]]
+
     for ext in ("json", "csv", "npz"):
         m.save(tmp_path / f"map.{ext}")
-    z = np.load(tmp_path / "map.npz")
-    assert np.array_equal(z["spectral_radius"], m.spectral_radius, equal_nan=True)
-    assert json.loads(str(z["meta"]))["fixed_value"] == 816.0
+    assert (tmp_path / "map.json").read_text() == m.to_json()
+    assert (tmp_path / "map.csv").read_text() == m.to_csv()
+    with np.load(tmp_path / "map.npz") as z:
+        for name in names:
+            assert _same(z[name], getattr(m, name)), name
+            assert z[name].dtype == getattr(m, name).dtype
+        assert _same(z["x_values"], ANGLES) and _same(z["y_values"], STIFFNESSES)
+        meta = json.loads(str(z["meta"]))
+    assert meta["fixed_value"] == 816.0 and meta["classifications"] == list(CLASSIFICATIONS)
     with pytest.raises(ValueError, match="extension"):
         m.save(tmp_path / "map.txt")
 
