@@ -22,6 +22,31 @@ class ReferenceRun:
     events: list[tuple[float, str, int, float]] = field(default_factory=list)  # t, kind, leg, foot
     status: str = "completed"
     end_time: float = 0.0
+    final: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))  # x, y, dx, dy at end
+    y0: float = 0.97
+    feet0: dict[int, float] = field(default_factory=lambda: {1: 0.0})
+
+    def contacts(self, t: float) -> dict[int, float]:
+        """The legs on the ground at time t (between events) -> foot position."""
+        feet = dict(self.feet0)
+        for te, kind, leg, foot in self.events:
+            if te > t:
+                break
+            if kind == "touchdown":
+                feet[leg] = foot
+            else:
+                feet.pop(leg)
+        return feet
+
+    def phase_times(self) -> np.ndarray:
+        """Time spent with 0, 1 and 2 legs on the ground (s), from the event list."""
+        out = np.zeros(3)
+        n, t_prev = len(self.feet0), 0.0
+        for te, kind, _, _ in self.events:
+            out[n] += te - t_prev
+            n, t_prev = n + (1 if kind == "touchdown" else -1), te
+        out[n] += self.end_time - t_prev
+        return out
 
 
 def reference_simulate(
@@ -62,7 +87,7 @@ def reference_simulate(
 
     grid = np.arange(int(math.floor(duration / sample_dt * (1 + 1e-12))) + 1) * sample_dt
     out = np.full((grid.size, 4), np.nan)
-    run = ReferenceRun(grid, out)
+    run = ReferenceRun(grid, out, y0=y0)
     t, s = 0.0, np.array([0.0, y0, dx0, 0.0])
     while t < duration:
         names, funcs = [], []
@@ -119,4 +144,5 @@ def reference_simulate(
                 next_leg = 2 if leg == 1 else 1
             run.events.append((t, "takeoff", leg, foot))
     run.end_time = t
+    run.final = np.asarray(s, dtype=float)
     return run

@@ -7,6 +7,8 @@ import pytest
 
 from walker_core import StartState, WalkerParams, simulate
 
+from .reference_solver import reference_simulate
+
 ASSIGNMENT = WalkerParams()
 
 
@@ -40,14 +42,17 @@ def test_event_conditions_hold_at_event_times(long_run):
             assert (e.x - e.foot_x) * e.dx + e.y * e.dy > 0
 
 
-def test_event_times_to_1e10_s(long_run):
-    """The time error of a touchdown is |y(te) - y_td| / |dy(te)| to first order."""
-    p = ASSIGNMENT
-    for e in long_run.events[:6]:
-        if e.kind != "touchdown":
-            continue
-        # y(t) near the event is y_td + dy*(t - te) + ...: the time error is |y - y_td| / |dy|
-        assert abs(e.y - p.touchdown_height) / abs(e.dy) < 1e-10
+def test_event_times_over_100_s_match_the_reference(long_run):
+    """Every touchdown and take-off of the 100 s run at the time, leg and foot of the
+    independent solve_ivp reference (tests/reference_solver.py), within 1e-9 s (measured:
+    4.3e-11 s over the six 10 s cases of test_reference.py)."""
+    ref = reference_simulate(68.0, 10_000.0, 810.0, 100.0, 1e-3)
+    assert ref.status == "completed" and len(ref.events) == len(long_run.events) > 400
+    assert [(e.kind, e.leg) for e in long_run.events] == [(k, leg) for _, k, leg, _ in ref.events]
+    dt = np.array([e.t for e in long_run.events]) - np.array([e[0] for e in ref.events])
+    assert np.abs(dt).max() < 1e-9
+    foot = np.array([e.foot_x for e in long_run.events]) - np.array([e[3] for e in ref.events])
+    assert np.abs(foot).max() < 1e-8
 
 
 def test_legs_alternate_and_phases(long_run):
@@ -72,15 +77,21 @@ def test_forces_consistent(long_run):
 
 
 def test_newton_second_law_on_samples(long_run):
-    """Finite-difference acceleration of the samples equals the sum of leg forces / m."""
+    """Finite-difference acceleration of the samples equals the sum of leg forces / m, in x and
+    in y (where gravity pulls too)."""
     p = ASSIGNMENT
     dt = long_run.sample_dt
     fx = long_run.legs[0].force_x + long_run.legs[1].force_x
+    fy = long_run.legs[0].force_y + long_run.legs[1].force_y
     ax = np.gradient(long_run.dx, dt)
+    ay = np.gradient(long_run.dy, dt)
     smooth = long_run.phase[1:-1] == long_run.phase[:-2]
     smooth &= long_run.phase[1:-1] == long_run.phase[2:]
     idx = np.nonzero(smooth)[0] + 1
     np.testing.assert_allclose(ax[idx], fx[idx] / p.mass, atol=2e-3)
+    np.testing.assert_allclose(ay[idx], fy[idx] / p.mass - p.gravity, atol=2e-3)
+    # ... and the vertical force holds the mass up: on average over whole steps it carries mg
+    assert abs(fy.mean() / p.body_weight - 1.0) < 1e-2
 
 
 def test_metrics_of_assignment(long_run):
