@@ -231,12 +231,56 @@ def test_no_gait_where_the_walker_cannot_walk():
     assert find_gaits(WalkerParams(touchdown_angle=60.0, stiffness=30000.0, energy=816.0)) == []
 
 
+def _steps_to_converge(p, y, dy, gait, max_steps, tolerance):
+    """The basin's rule restated on `simulate` runs: walking steps (one touchdown, one take-off,
+    no flight, alternating stance legs) from the VLO state (y, dy) until a VLO state lies within
+    `tolerance` of the gait; -1 if that takes more than max_steps or a step is not walking, -2 if
+    (y, dy) is not a VLO state at this energy."""
+    m, k, l0, g = p.mass, p.stiffness, p.rest_length, p.gravity
+    if y >= l0 or 2 * (p.energy - m * g * y - 0.5 * k * (l0 - y) ** 2) / m - dy * dy <= 0:
+        return -2
+    if np.hypot(y - gait.y, dy - gait.dy) < tolerance:
+        return 0
+    start = StartState(x=0.0, y=y, dy=dy, foot_1=0.0, foot_2=None)
+    traj = simulate(p, duration=1.2 * max_steps, sample_dt=0.5, start=start)
+    events, t_prev = list(traj.events), 0.0
+    for n, (t, yv, dyv, leg) in enumerate(
+        zip(traj.vlo.t, traj.vlo.y, traj.vlo.dy, traj.vlo.stance_leg, strict=True), start=1
+    ):
+        if n > max_steps:
+            return -1
+        step = [(e.kind, e.leg) for e in events if t_prev < e.t < t]
+        if step != [("touchdown", 2 if n % 2 else 1), ("takeoff", 1 if n % 2 else 2)]:
+            return -1
+        assert leg == (2 if n % 2 else 1)
+        if np.hypot(yv - gait.y, dyv - gait.dy) < tolerance:
+            return n
+        t_prev = t
+    return -1
+
+
 def test_basin_of_the_stable_gait(gaits, tmp_path):
-    basin = basin_of_attraction(ASSIGNMENT, gaits[0], n=21, max_steps=120)
+    """The basin on 21 x 21 starts equals the basin's rule applied to `simulate` runs from each
+    start (independent of the basin kernel; the engine is checked against scipy elsewhere)."""
+    n, max_steps = 21, 120
+    basin = basin_of_attraction(ASSIGNMENT, gaits[0], n=n, max_steps=max_steps)
     assert isinstance(basin, Basin)
-    assert basin.steps.shape == (21, 21)
+    assert basin.steps.shape == (n, n)
     assert basin.steps[10, 10] == 0  # the centre is the fixed point
-    assert 0.05 < basin.fraction <= 1.0
+    assert np.allclose(basin.y_values, np.linspace(gaits[0].y - 0.02, gaits[0].y + 0.02, n))
+    assert np.allclose(basin.dy_values, np.linspace(gaits[0].dy - 0.2, gaits[0].dy + 0.2, n))
+    expected = np.array([
+        [_steps_to_converge(ASSIGNMENT, y, dy, gaits[0], max_steps, basin.tolerance)
+         for y in basin.y_values]
+        for dy in basin.dy_values
+    ])  # fmt: skip
+    # the kernel integrates at rtol 1e-10, simulate at 1e-12: a start on the edge may differ
+    differ = basin.steps != expected
+    assert differ.sum() <= 2, np.argwhere(differ)
+    valid = expected != -2
+    fraction = (expected >= 0).sum() / valid.sum()
+    assert abs(basin.fraction - fraction) <= 2 / valid.sum()
+    assert 0.15 < fraction < 0.25  # 84 of 441 (19.0 %), no start differing, when written
     assert basin.converged.sum() > 1
     unstable = basin_of_attraction(ASSIGNMENT, gaits[2], n=11, max_steps=60)
     assert unstable.fraction < 0.1
