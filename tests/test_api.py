@@ -26,7 +26,6 @@ from walker_core import StartState, WalkerParams, simulate
 pytestmark = pytest.mark.anyio
 
 BASE = {"touchdown_angle": 68.0, "stiffness": 10_000.0, "energy": 810.0}
-HAS_GAITS = hasattr(walker_core, "find_gaits") and hasattr(walker_core, "stability_map")
 
 
 @pytest.fixture(scope="module")
@@ -262,7 +261,6 @@ async def test_unknown_route_and_method(client):
 
 
 # ----- gaits -----
-@pytest.mark.skipif(not HAS_GAITS, reason="walker_core.find_gaits not available yet")
 async def test_gaits_match_walker_core(client):
     r = await client.post("/api/gaits", json=BASE)
     assert r.status_code == 200, r.text
@@ -283,7 +281,6 @@ async def test_gaits_match_walker_core(client):
     assert conv["converged"] == want.converged
 
 
-@pytest.mark.skipif(not HAS_GAITS, reason="walker_core.find_gaits not available yet")
 async def test_gaits_with_trajectory_and_without_convergence(client):
     r = await client.post(
         "/api/gaits", json={**BASE, "include_trajectory": True, "convergence": False}
@@ -294,7 +291,6 @@ async def test_gaits_with_trajectory_and_without_convergence(client):
     assert all(g["trajectory"] for g in body["gaits"])
 
 
-@pytest.mark.skipif(not HAS_GAITS, reason="walker_core.find_gaits not available yet")
 async def test_gaits_when_the_default_start_does_not_fit(client):
     r = await client.post("/api/gaits", json={**BASE, "stiffness": 1e7})
     assert r.status_code == 200, r.text
@@ -437,7 +433,6 @@ async def test_map_errors(client, case):
         assert word in r.json()["detail"], (word, r.json()["detail"])
 
 
-@pytest.mark.skipif(not HAS_GAITS, reason="walker_core.stability_map not available yet")
 async def test_real_stability_map_end_to_end(client):
     body = {"energy": 810.0, "touchdown_angles": {"start": 66, "stop": 70, "num": 2},
             "stiffnesses": {"start": 9000, "stop": 11000, "num": 2}}  # fmt: skip

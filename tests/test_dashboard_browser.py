@@ -73,14 +73,6 @@ def _status(base_url: str) -> dict:
     return json.loads(urllib.request.urlopen(base_url + "/api/dashboard/status").read())
 
 
-def _gaits_available() -> bool:
-    try:
-        from walker_core import find_gaits  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
 class Tab:
     """One page with its console errors and every request URL recorded."""
 
@@ -99,8 +91,6 @@ class Tab:
         if msg.type != "error":
             return
         url = (msg.location or {}).get("url", "")
-        if not _gaits_available() and "gaits" in msg.text + url:
-            return  # the gait analysis is not installed yet: its 5xx is expected
         self.errors.append(f"{msg.text} ({url})")
 
     def js(self, expr: str):
