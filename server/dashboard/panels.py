@@ -116,6 +116,26 @@ def _gaits_answer(req: SimulateRequest) -> bytes:
     return orjson.dumps(body, option=orjson.OPT_SERIALIZE_NUMPY)
 
 
+def _numbers(result: dict, key: str, ndim: int) -> np.ndarray:
+    """result[key] as a float array of `ndim` dimensions (None -> NaN); 422 naming the key."""
+    value = result[key]
+    try:
+        if ndim == 2:
+            if not isinstance(value, list) or not all(isinstance(row, list) for row in value):
+                raise ValueError("need a list of rows")
+            value = [[np.nan if v is None else v for v in row] for row in value]
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise HTTPException(
+            422,
+            f"{key}: must be a {'list of equal-length rows' if ndim == 2 else 'list'} of "
+            "numbers (a finished /api/stability-maps result)",
+        ) from None
+    if arr.ndim != ndim or arr.size == 0:
+        raise HTTPException(422, f"{key}: must be a non-empty {ndim}-D list of numbers")
+    return arr
+
+
 def _map_from_result(result: dict) -> SimpleNamespace:
     """A StabilityMap-like object from its `to_dict()` JSON (as `/api/stability-maps` gives)."""
     if not isinstance(result, dict):
@@ -123,13 +143,16 @@ def _map_from_result(result: dict) -> SimpleNamespace:
     for key in ("x_values", "y_values", "spectral_radius"):
         if key not in result:
             raise HTTPException(422, f"{key}: required (a finished /api/stability-maps result)")
-    rho = np.array(
-        [[np.nan if v is None else v for v in row] for row in result["spectral_radius"]],
-        dtype=float,
-    )
+    xs, ys = _numbers(result, "x_values", 1), _numbers(result, "y_values", 1)
+    rho = _numbers(result, "spectral_radius", 2)
+    if rho.shape != (len(ys), len(xs)):
+        raise HTTPException(
+            422, f"spectral_radius: shape {rho.shape[0]} x {rho.shape[1]} does not match the axes: "
+            f"need len(y_values) x len(x_values) = {len(ys)} x {len(xs)}"
+        )  # fmt: skip
     return SimpleNamespace(
-        x_values=np.asarray(result["x_values"], dtype=float),
-        y_values=np.asarray(result["y_values"], dtype=float),
+        x_values=xs,
+        y_values=ys,
         spectral_radius=rho,
         x_name=result.get("x_name"),
         y_name=result.get("y_name"),
