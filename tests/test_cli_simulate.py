@@ -3,10 +3,12 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
 from server.cli import main
+from walker_core import WalkerParams, simulate
 
 
 def test_simulate_prints_metrics_and_writes_json(tmp_path, capsys):
@@ -39,10 +41,29 @@ def test_bad_arguments_exit_2_with_one_line(args, needle, capsys):
     assert "Traceback" not in err
 
 
-def test_console_script_runs():
+WALKER = Path(sys.executable).with_name("walker")  # the installed console script
+
+
+def test_installed_walker_entry_point_runs(tmp_path):
+    """The `walker` script pip installed (pyproject's [project.scripts]), not `python -m`."""
+    assert WALKER.exists(), f"no installed walker script at {WALKER}"
+    out = tmp_path / "run.csv"
     proc = subprocess.run(
-        [sys.executable, "-m", "server.cli", "simulate", "--duration", "1"],
+        [str(WALKER), "simulate", "--duration", "1", "--sample-dt", "0.01", "--out", str(out)],
         capture_output=True, text=True, timeout=300, check=False,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
-    assert "steps" in proc.stdout
+    traj = simulate(WalkerParams(), duration=1.0, sample_dt=0.01)
+    rows = dict(line.split()[:2] for line in proc.stdout.splitlines()[2:] if len(line.split()) > 1)
+    assert rows["status"] == "completed" and rows["steps"] == str(traj.metrics.steps)
+    assert float(rows["mean_speed"]) == pytest.approx(traj.metrics.mean_speed, rel=1e-5)
+    assert out.read_text() == traj.to_csv()
+    bad = subprocess.run([str(WALKER), "simulate", "--energy", "500"], capture_output=True,
+                         text=True, timeout=300, check=False)  # fmt: skip
+    assert bad.returncode == 2
+    assert "energy" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
+    help_ = subprocess.run([str(WALKER), "--help"], capture_output=True, text=True, timeout=300,
+                           check=False)  # fmt: skip
+    assert help_.returncode == 0
+    for command in ("simulate", "gaits", "map", "report", "serve"):
+        assert command in help_.stdout
