@@ -14,6 +14,10 @@ from pathlib import Path
 
 import pytest
 
+from walker_core import WalkerParams, simulate
+
+from .reference_solver import reference_simulate
+
 playwright_sync = pytest.importorskip("playwright.sync_api")
 
 CHROMIUM = "/usr/bin/chromium"
@@ -159,7 +163,9 @@ def test_page_loads_clean_offline_with_a_live_scene_and_full_panels(tab, base_ur
         n = tab.js(f"document.getElementById('{key}').data.map(t => t.x.length)")
         assert n and min(n) > 0, f"{key} has an empty trace: {n}"
     assert "walking for 10 s" in tab.readout()
-    assert "1.1013 m/s" in tab.readout()  # mean speed of the assignment's run
+    # mean speed of the assignment's 10 s run, (x_end - x_0) / t_end of the independent reference
+    ref = reference_simulate(68.0, 10_000.0, 810.0, 10.0, 5e-3)
+    assert f"{ref.final[0] / ref.end_time:.4f} m/s" in tab.readout()
     page.screenshot(path=str(SHOTS / "dashboard.png"), full_page=True)
     host = base_url.removeprefix("http://")
     leaving = [u for u in tab.requests if not u.startswith(("blob:", "data:", "about:"))
@@ -279,16 +285,61 @@ def test_playback_pause_seek_by_clicking_a_panel_and_cursor_follows(tab):
     tab.page.wait_for_function(f"walkerDashboard.t > {t_paused} + 1.0", timeout=20_000)
 
 
-def test_downloads_trajectory_csv_json_and_3d_animation_html(tab):
+def test_downloads_trajectory_csv_json_and_3d_animation_html(tab, browser, tmp_path):
+    """The downloads hold the tab's run (compared with simulate by content), and the 3D
+    animation plays from file:// with every non-file request blocked."""
+    run = simulate(WalkerParams(), duration=10.0, sample_dt=5e-3)  # the page's default run
     csv = tab.js("fetch(document.getElementById('download-csv').href).then(r => r.text())")
-    assert csv.splitlines()[0].startswith("t,x,y,dx,dy")
-    assert len(csv.splitlines()) == 2002  # header + 10 s at 200 Hz
+    assert csv == run.to_csv()
     data = tab.js("fetch(document.getElementById('download-json').href).then(r => r.json())")
-    assert data["status"] == "completed" and len(data["t"]) == 2001
+    assert data["status"] == "completed" and data["metrics"] == run.metrics.to_dict()
+    assert (
+        data["x"] == run.x.tolist() and data["legs"][1]["force_y"] == run.legs[1].force_y.tolist()
+    )
+    assert [e["t"] for e in data["events"]] == [e.t for e in run.events]
     tab.slide("duration", 2)
     html = tab.js("fetch(document.getElementById('download-html').href).then(r => r.text())")
-    assert html.lstrip().lower().startswith("<!doctype html") and len(html) > 100_000
-    assert "viser" in html.lower()
+    assert html.lstrip().lower().startswith("<!doctype html")
+    path = tmp_path / "walker-3d.html"
+    path.write_text(html)
+
+    context = browser.new_context(viewport={"width": 900, "height": 650})
+    requests, sockets, errors = [], [], []
+
+    def only_files(route):
+        url = route.request.url
+        requests.append(url)
+        if url.startswith(("file://", "data:", "blob:")):
+            route.continue_()
+        else:
+            route.abort()
+
+    try:
+        context.route("**/*", only_files)
+        page = context.new_page()
+        page.on("websocket", lambda ws: sockets.append(ws.url))
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+        page.goto(path.as_uri())
+        slider = page.locator("[role=slider]").first
+        slider.wait_for(state="attached", timeout=60_000)
+        # the recording lasts the run's frames at 30 frames/s: floor(2 s * 30) + 1 frames
+        assert float(slider.get_attribute("aria-valuemax")) == pytest.approx(61 / 30, abs=1e-6)
+        times = set()
+        deadline = time.monotonic() + 60
+        while len(times) < 4 and time.monotonic() < deadline:
+            times.add(round(float(slider.get_attribute("aria-valuenow")), 3))
+            time.sleep(0.2)
+        assert len(times) >= 4, f"the animation does not play: playback time stays at {times}"
+        time.sleep(1.0)
+        shot = page.locator("canvas").first.screenshot(timeout=120_000)
+        assert _non_blank_fraction(shot) > 0.02, "the exported 3D scene looks blank"
+        leaving = [u for u in requests if not u.startswith(("file://", "data:", "blob:"))]
+        assert not leaving and not sockets, (leaving, sockets)
+        assert requests and requests[0].startswith("file://")
+        assert errors == []
+    finally:
+        context.close()
 
 
 def test_two_tabs_stay_independent(browser, base_url):
