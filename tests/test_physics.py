@@ -122,6 +122,9 @@ def test_translation_invariance():
     np.testing.assert_allclose(b.x - 5.0, a.x, rtol=0, atol=1e-9)
     np.testing.assert_allclose(b.y, a.y, rtol=0, atol=1e-9)
     assert [(e.kind, e.leg) for e in a.events] == [(e.kind, e.leg) for e in b.events]
+    # the metrics do not depend on where the walk starts
+    assert b.metrics.mean_speed == pytest.approx(a.metrics.mean_speed, abs=1e-9)
+    assert b.metrics.mean_step_length == pytest.approx(a.metrics.mean_step_length, abs=1e-9)
 
 
 def test_flight_is_ballistic():

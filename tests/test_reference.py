@@ -84,6 +84,7 @@ def test_samples_match_forces_and_energies_recomputed_from_the_reference(case):
                 spring += 0.5 * k * (l0 - length) ** 2
             else:
                 assert not leg.in_contact[q] and np.isnan(leg.foot_x[q])
+                assert leg.length[q] == l0  # a swinging leg is at rest length
                 assert leg.force[q] == leg.force_x[q] == leg.force_y[q] == 0.0
         assert abs(traj.energy.kinetic[q] - 0.5 * m * (dx * dx + dy * dy)) < 1e-6
         assert abs(traj.energy.gravitational[q] - m * g * y) < 1e-6
@@ -96,7 +97,7 @@ def test_metrics_match_the_reference(case):
     """Every metric from the reference's events and states: steps, mean step duration and
     length (between consecutive touchdowns / touchdown feet), double-support and flight fractions
     of the simulated time, mean speed (x_end - x_0) / t_end."""
-    _, traj, ref, _, _ = case
+    p, traj, ref, _, _ = case
     mt = traj.metrics
     td = [(t, foot) for t, kind, _, foot in ref.events if kind == "touchdown"]
     assert mt.steps == len(td)
@@ -109,3 +110,18 @@ def test_metrics_match_the_reference(case):
     assert abs(mt.flight_fraction - phase[0] / ref.end_time) < 1e-9
     assert abs(mt.mean_speed - ref.final[0] / ref.end_time) < 1e-9
     assert abs(mt.max_speed - np.nanmax(ref.states[: len(traj.t), 2])) < 1e-8
+    # energy drift: max |E(t) - E(0)| over the samples, both directions
+    total = traj.energy.total
+    assert mt.energy_drift == np.abs(total - total[0]).max()
+    # peak vertical force of each leg (body weights) over the samples, from the reference
+    n = _common(traj, ref)
+    for leg in (1, 2):
+        peak = 0.0
+        for q in range(n):
+            feet = ref.contacts(ref.t[q])
+            if leg in feet:
+                x, y = ref.states[q, :2]
+                length = np.hypot(x - feet[leg], y)
+                peak = max(peak, p.stiffness * (p.rest_length - length) * y / length)
+        got = getattr(mt, f"peak_vertical_force_leg_{leg}")
+        assert abs(got - peak / p.body_weight) < 1e-6, leg
