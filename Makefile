@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test lint format bench docker-test clean
+.PHONY: run test lint format bench numbers mutants docker-test clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -31,6 +31,15 @@ test: lint
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_simulate.py
 	$(BIN)/python benchmarks/bench_gaits.py
+
+# Every number the README quotes, regenerated (tools/readme_numbers.py; about 2 min).
+numbers: $(STAMP)
+	$(BIN)/python tools/readme_numbers.py
+
+# Mutation check: the mutants of tools/mutants.toml, one at a time on a copy of the tree, each
+# against its own test files (tools/mutants.py; docs/mutation-testing.md). Slow: not in `make test`.
+mutants: $(STAMP)
+	$(BIN)/python tools/mutants.py
 
 # Builds the Dockerfile with podman (../shared/tools/container-smoke.sh) and checks the container.
 docker-test:
