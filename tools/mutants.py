@@ -137,9 +137,12 @@ def mutant_cache(m: Mutant) -> tuple[Path | None, tuple[str, ...]]:
 
 def tracked_files() -> list[str]:
     out = subprocess.run(
-        ["git", "ls-files", "-co", "--exclude-standard"], cwd=ROOT, check=True,
-        capture_output=True, text=True,
-    ).stdout  # fmt: skip
+        ["git", "ls-files", "-co", "--exclude-standard"],
+        cwd=ROOT,
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout
     return [f for f in out.splitlines() if (ROOT / f).is_file()]
 
 
@@ -154,23 +157,36 @@ def make_tree() -> None:
                 f.unlink()
     for rel in files:
         src, dst = ROOT / rel, TREE / rel
-        if dst.exists() and dst.stat().st_mtime == src.stat().st_mtime:
-            if dst.stat().st_size == src.stat().st_size:
-                continue
+        same = dst.exists() and dst.stat().st_mtime == src.stat().st_mtime
+        if same and dst.stat().st_size == src.stat().st_size:
+            continue
         dst.parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(src, dst)
 
 
 def run_tests(tests: tuple[str, ...], cache: Path, k: str, timeout: float) -> tuple[int, str]:
-    env = dict(os.environ, PYTHONPATH=str(TREE), NUMBA_CACHE_DIR=str(cache),
-               PYTHONDONTWRITEBYTECODE="1")  # fmt: skip
-    cmd = [str(PYTHON), "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "-p", "no:randomly",
-           "--no-header", *tests]  # fmt: skip
+    env = dict(
+        os.environ, PYTHONPATH=str(TREE), NUMBA_CACHE_DIR=str(cache), PYTHONDONTWRITEBYTECODE="1"
+    )
+    cmd = [
+        str(PYTHON),
+        "-m",
+        "pytest",
+        "-x",
+        "-q",
+        "-p",
+        "no:cacheprovider",
+        "-p",
+        "no:randomly",
+        "--no-header",
+        *tests,
+    ]
     if k:
         cmd += ["-k", k]
     try:
-        proc = subprocess.run(cmd, cwd=TREE, env=env, capture_output=True, text=True,
-                              timeout=timeout)  # fmt: skip
+        proc = subprocess.run(
+            cmd, cwd=TREE, env=env, capture_output=True, text=True, timeout=timeout
+        )
     except subprocess.TimeoutExpired:
         return -1, "timeout"
     lines = [ln for ln in proc.stdout.splitlines() if ln.strip()]
@@ -181,9 +197,17 @@ def run_tests(tests: tuple[str, ...], cache: Path, k: str, timeout: float) -> tu
 def check_imports_the_copy() -> None:
     env = dict(os.environ, PYTHONPATH=str(TREE))
     out = subprocess.run(
-        [str(PYTHON), "-c", "import walker_core, server; print(walker_core.__file__); "
-         "print(server.__file__)"], cwd=TREE, env=env, capture_output=True, text=True, check=True,
-    ).stdout.split()  # fmt: skip
+        [
+            str(PYTHON),
+            "-c",
+            "import walker_core, server; print(walker_core.__file__); print(server.__file__)",
+        ],
+        cwd=TREE,
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.split()
     for path in out:
         if not path.startswith(str(TREE)):
             raise SystemExit(f"the copy is not what gets imported: {path}")
@@ -249,8 +273,11 @@ def main(argv: list[str] | None = None) -> int:
         outcomes.append(o)
         verdict = "killed  " if o.killed else ("equival." if m.equivalent else "SURVIVED")
         extra = f" (recompiled {','.join(o.recompiled)})" if o.recompiled else ""
-        print(f"[{i:2d}/{len(mutants)}] {verdict} {m.id:32s} {o.seconds:6.1f} s{extra}"
-              f"  {o.detail[:110]}", flush=True)  # fmt: skip
+        print(
+            f"[{i:2d}/{len(mutants)}] {verdict} {m.id:32s} {o.seconds:6.1f} s{extra}"
+            f"  {o.detail[:110]}",
+            flush=True,
+        )
 
     killed = [o for o in outcomes if o.killed]
     survivors = [o for o in outcomes if not o.killed]
@@ -260,9 +287,12 @@ def main(argv: list[str] | None = None) -> int:
     fraction = len(killed) / scored if scored else 1.0
     total = time.perf_counter() - t0
     print()
-    print(f"killed {len(killed)} of {len(outcomes)} mutants ({100 * len(killed) / len(outcomes):.1f} %);"
-          f" {len(explained)} equivalent; killed fraction of the others {100 * fraction:.1f} %"
-          f" (target {100 * args.target:.0f} %); {total / 60:.1f} min")  # fmt: skip
+    share = 100 * len(killed) / len(outcomes)
+    print(
+        f"killed {len(killed)} of {len(outcomes)} mutants ({share:.1f} %);"
+        f" {len(explained)} equivalent; killed fraction of the others {100 * fraction:.1f} %"
+        f" (target {100 * args.target:.0f} %); {total / 60:.1f} min"
+    )
     for o in explained:
         print(f"  equivalent: {o.mutant.id} ({o.mutant.file}): {o.mutant.equivalent}")
     for o in unexplained:

@@ -1,8 +1,8 @@
 """Regenerate the numbers the README (and BENCHMARKS.md) quote, and print them beside where they
 appear, so that the documents can be kept current (`make numbers`).
 
-    .venv/bin/python tools/readme_numbers.py              # physics, assignment tables, gaits, timing
-    .venv/bin/python tools/readme_numbers.py --no-timing  # without the simulate timing (about 1 min)
+    .venv/bin/python tools/readme_numbers.py               # everything, with the timing
+    .venv/bin/python tools/readme_numbers.py --no-timing   # without the simulate timing
 
 What it does not regenerate (too slow, or needs a modified engine; re-measure by hand): the gait
 search's recall against the brute force (README "What it can miss"), the in-step scan's 33 of 40
@@ -34,8 +34,14 @@ from walker_core import (  # noqa: E402
 )
 
 #: the cases of tests/test_reference.py
-REFERENCE_CASES = [(68.0, 10_000.0, 810.0), (69.0, 14_000.0, 816.0), (60.0, 10_000.0, 810.0),
-                   (75.0, 10_000.0, 810.0), (74.0, 30_000.0, 1200.0), (65.0, 15_000.0, 830.0)]  # fmt: skip
+REFERENCE_CASES = [
+    (68.0, 10_000.0, 810.0),
+    (69.0, 14_000.0, 816.0),
+    (60.0, 10_000.0, 810.0),
+    (75.0, 10_000.0, 810.0),
+    (74.0, 30_000.0, 1200.0),
+    (65.0, 15_000.0, 830.0),
+]
 
 
 def show(label: str, value: str, where: str) -> None:
@@ -66,10 +72,14 @@ def physics() -> None:
         ref = reference_simulate(alpha, k, energy, 10.0, 1e-3)
         dt = np.abs(np.array([e.t for e in traj.events]) - [e[0] for e in ref.events]).max()
         n = min(len(traj.t), int(np.isfinite(ref.states[:, 0]).sum()))
-        pos = max(np.abs(traj.x[:n] - ref.states[:n, 0]).max(),
-                  np.abs(traj.y[:n] - ref.states[:n, 1]).max())  # fmt: skip
-        vel = max(np.abs(traj.dx[:n] - ref.states[:n, 2]).max(),
-                  np.abs(traj.dy[:n] - ref.states[:n, 3]).max())  # fmt: skip
+        pos = max(
+            np.abs(traj.x[:n] - ref.states[:n, 0]).max(),
+            np.abs(traj.y[:n] - ref.states[:n, 1]).max(),
+        )
+        vel = max(
+            np.abs(traj.dx[:n] - ref.states[:n, 2]).max(),
+            np.abs(traj.dy[:n] - ref.states[:n, 3]).max(),
+        )
         worst["event t"] = max(worst["event t"], dt)
         worst["x, y"] = max(worst["x, y"], pos)
         worst["dx, dy"] = max(worst["dx, dy"], vel)
@@ -90,14 +100,23 @@ def assignment() -> None:
         traj = simulate(p, 100.0, 1e-3)
         m = traj.metrics
         tag = f"E = {energy:g} J"
-        show(f"{tag}: energy drift max |E(t) - E(0)|", f"{m.energy_drift:.2g} J",
-             "README Numerics, report tables")  # fmt: skip
+        show(
+            f"{tag}: energy drift max |E(t) - E(0)|",
+            f"{m.energy_drift:.2g} J",
+            "README Numerics, report tables",
+        )
         show(f"{tag}: max forward speed", f"{m.max_speed:.6g} m/s", "README report tables")
         show(f"{tag}: average forward speed", f"{m.mean_speed:.6g} m/s", "README report tables")
-        show(f"{tag}: step period (mean, touchdown to touchdown)",
-             f"{m.mean_step_duration:.6g} s", "README report tables")  # fmt: skip
-        show(f"{tag}: stride period (mean, same leg, touchdown to touchdown)",
-             f"{stride(traj):.6g} s", "README report tables")  # fmt: skip
+        show(
+            f"{tag}: step period (mean, touchdown to touchdown)",
+            f"{m.mean_step_duration:.6g} s",
+            "README report tables",
+        )
+        show(
+            f"{tag}: stride period (mean, same leg, touchdown to touchdown)",
+            f"{stride(traj):.6g} s",
+            "README report tables",
+        )
     print()
 
 
@@ -105,8 +124,10 @@ def gaits() -> None:
     p = WalkerParams()
     print("Periodic gaits at the assignment's parameters (find_gaits)")
     gs = find_gaits(p)
-    print("  | # | stable | symmetric | y (m) | dy (m/s) | dx (m/s) | step (s) | length (m) | "
-          "speed (m/s) | double support | peak force (bw) | multipliers | spectral radius |")  # fmt: skip
+    print(
+        "  | # | stable | symmetric | y (m) | dy (m/s) | dx (m/s) | step (s) | length (m) | "
+        "speed (m/s) | double support | peak force (bw) | multipliers | spectral radius |"
+    )
     for i, g in enumerate(gs):
         e = g.eigenvalues[0]
         if abs(e.imag) > 1e-12:
@@ -114,20 +135,30 @@ def gaits() -> None:
         else:
             mult = f"{g.eigenvalues[0].real:.6f}, {g.eigenvalues[1].real:.6f}"
         dy = "0" if g.symmetric else f"{g.dy:+.6f}"
-        print(f"  | {i} | {'yes' if g.stable else 'no'} | {'yes' if g.symmetric else 'no'} | "
-              f"{g.y:.6f} | {dy} | {g.dx:.6f} | {g.step_duration:.4f} | {g.step_length:.4f} | "
-              f"{g.mean_speed:.4f} | {g.double_support_fraction:.3f} | "
-              f"{g.peak_vertical_force:.3f} | {mult} | {g.spectral_radius:.6f} |")  # fmt: skip
+        print(
+            f"  | {i} | {'yes' if g.stable else 'no'} | {'yes' if g.symmetric else 'no'} | "
+            f"{g.y:.6f} | {dy} | {g.dx:.6f} | {g.step_duration:.4f} | {g.step_length:.4f} | "
+            f"{g.mean_speed:.4f} | {g.double_support_fraction:.3f} | "
+            f"{g.peak_vertical_force:.3f} | {mult} | {g.spectral_radius:.6f} |"
+        )
     stable = gs[0]
-    show("stable gait's step / stride (2 steps)",
-         f"{stable.step_duration:.6g} / {2 * stable.step_duration:.6g} s",
-         "README report tables")  # fmt: skip
+    show(
+        "stable gait's step / stride (2 steps)",
+        f"{stable.step_duration:.6g} / {2 * stable.step_duration:.6g} s",
+        "README report tables",
+    )
     conv = gait_of(simulate(p, 100.0), gs)
-    show("the assignment's start converges to gait", f"{conv.gait_index} after "
-         f"{conv.converged_after_steps} steps", "README gaits, report")  # fmt: skip
+    show(
+        "the assignment's start converges to gait",
+        f"{conv.gait_index} after {conv.converged_after_steps} steps",
+        "README gaits, report",
+    )
     basin = basin_of_attraction(p, stable)  # 41 x 41, +-0.02 m, +-0.2 m/s, 100 steps
-    show("basin of the stable gait (41 x 41 starts)", f"{100 * basin.fraction:.1f} %",
-         "README Periodic gaits")  # fmt: skip
+    show(
+        "basin of the stable gait (41 x 41 starts)",
+        f"{100 * basin.fraction:.1f} %",
+        "README Periodic gaits",
+    )
     print()
 
 
@@ -146,10 +177,16 @@ def timing(repeat: int) -> None:
         reference_simulate(68.0, 10_000.0, 810.0, 100.0, 1e-3, rtol=1e-10, atol=1e-10)
         scipy.append(time.perf_counter() - t0)
     med, med_scipy = statistics.median(ours), statistics.median(scipy)
-    show(f"simulate 100 s at 1 kHz, median / min of {repeat}",
-         f"{med * 1e3:.2f} / {min(ours) * 1e3:.2f} ms", "README Benchmarks, BENCHMARKS.md")  # fmt: skip
-    show("SciPy solve_ivp DOP853 (1e-10, events), median of 3", f"{med_scipy * 1e3:.0f} ms",
-         "BENCHMARKS.md")  # fmt: skip
+    show(
+        f"simulate 100 s at 1 kHz, median / min of {repeat}",
+        f"{med * 1e3:.2f} / {min(ours) * 1e3:.2f} ms",
+        "README Benchmarks, BENCHMARKS.md",
+    )
+    show(
+        "SciPy solve_ivp DOP853 (1e-10, events), median of 3",
+        f"{med_scipy * 1e3:.0f} ms",
+        "BENCHMARKS.md",
+    )
     show("ratio (medians)", f"{med_scipy / med:.0f}x", "README Benchmarks, BENCHMARKS.md")
     print(f"  ({load()} after)")
     print()
