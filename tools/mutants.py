@@ -257,14 +257,20 @@ def main(argv: list[str] | None = None) -> int:
     make_tree()
     check_imports_the_copy()
     if not args.no_baseline:
-        tests = tuple(sorted({t for m in mutants for t in m.tests}))
-        print(f"baseline: {len(tests)} test files, unmutated ...", flush=True)
+        # each test file once, restricted to the -k expressions of its mutants when all have one
+        filters: dict[str, set[str]] = {}
+        for m in mutants:
+            for t in m.tests:
+                filters.setdefault(t, set()).add(m.k)
+        print(f"baseline: {len(filters)} test files, unmutated ...", flush=True)
         tb = time.perf_counter()
         BASE_CACHE.mkdir(parents=True, exist_ok=True)
-        code, detail = run_tests(tests, BASE_CACHE, "", 4 * args.timeout)
-        if code != 0:
-            print(f"the unmutated tests fail: {detail}")
-            return 2
+        for t, ks in sorted(filters.items()):
+            k = "" if "" in ks else " or ".join(f"({e})" for e in sorted(ks))
+            code, detail = run_tests((t,), BASE_CACHE, k, 4 * args.timeout)
+            if code != 0:
+                print(f"the unmutated tests fail: {t}: {detail}")
+                return 2
         print(f"baseline passes ({time.perf_counter() - tb:.0f} s)", flush=True)
 
     outcomes = []
