@@ -291,6 +291,24 @@ def test_basin_of_the_stable_gait(gaits, tmp_path):
         basin_of_attraction(ASSIGNMENT, gaits[0], n=1)
 
 
+def test_basin_fraction_counts_only_valid_starts(gaits):
+    """A box reaching past what the energy allows (|dy| too large, leg longer than l0): those
+    starts are -2 and left out of the fraction, as the rule restated on simulate says."""
+    g = gaits[0]
+    basin = basin_of_attraction(ASSIGNMENT, g, y_radius=0.04, dy_radius=1.2, n=11, max_steps=60)
+    expected = np.array([
+        [_steps_to_converge(ASSIGNMENT, y, dy, g, 60, basin.tolerance) for y in basin.y_values]
+        for dy in basin.dy_values
+    ])  # fmt: skip
+    invalid = expected == -2
+    assert 0 < invalid.sum() < invalid.size
+    assert np.array_equal(basin.steps == -2, invalid)
+    assert (basin.steps != expected).sum() <= 1
+    assert (expected >= 0).sum() > 0
+    assert basin.fraction == pytest.approx((basin.steps >= 0).sum() / (~invalid).sum(), abs=1e-12)
+    assert abs(basin.fraction - (expected >= 0).sum() / (~invalid).sum()) <= 1 / (~invalid).sum()
+
+
 def test_cli_gaits_prints_the_table(capsys, tmp_path):
     out = tmp_path / "gaits.json"
     code = main(["gaits", "--convergence", "100", "--json", str(out)])
