@@ -143,7 +143,7 @@ def tracked_files() -> list[str]:
         capture_output=True,
         text=True,
     ).stdout
-    return [f for f in out.splitlines() if (ROOT / f).is_file()]
+    return [f for f in out.splitlines() if (ROOT / f).is_file() or (ROOT / f).is_symlink()]
 
 
 def make_tree() -> None:
@@ -153,10 +153,17 @@ def make_tree() -> None:
     if TREE.exists():
         for f in TREE.rglob("*"):
             rel = f.relative_to(TREE).as_posix()
-            if f.is_file() and "__pycache__" not in rel and rel not in files:
+            if (f.is_file() or f.is_symlink()) and "__pycache__" not in rel and rel not in files:
                 f.unlink()
     for rel in files:
         src, dst = ROOT / rel, TREE / rel
+        if src.is_symlink():  # e.g. server/webui -> ../webui
+            if not dst.is_symlink() or os.readlink(dst) != os.readlink(src):
+                dst.parent.mkdir(parents=True, exist_ok=True)
+                if dst.is_symlink() or dst.exists():
+                    dst.unlink()
+                os.symlink(os.readlink(src), dst)
+            continue
         same = dst.exists() and dst.stat().st_mtime == src.stat().st_mtime
         if same and dst.stat().st_size == src.stat().st_size:
             continue
