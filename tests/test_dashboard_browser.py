@@ -88,7 +88,11 @@ class Tab:
     """One page with its console errors and every request URL recorded."""
 
     def __init__(self, browser, base_url: str, query: str = ""):
-        self.context = browser.new_context(viewport={"width": 1500, "height": 1100})
+        # bypass_csp: Playwright's wait_for_function evaluates its predicate with eval, which the
+        # page's CSP forbids; the page under its real CSP is tests/test_csp_browser.py
+        self.context = browser.new_context(
+            viewport={"width": 1500, "height": 1100}, bypass_csp=True
+        )
         self.page = self.context.new_page()
         self.errors: list[str] = []
         self.requests: list[str] = []

@@ -146,8 +146,8 @@ async def test_map_figure_of_a_good_result_and_bad_marker(client):
     assert heat[0]["x"] == MAP["x_values"] and heat[0]["z"] == MAP["spectral_radius"]
     r = await client.post("/api/figures/stability-map?marker_x=abc&marker_y=1", json=MAP)
     _error(r, 422, "marker_x")
-    r = await client.post("/api/figures/stability-map", json={"result": MAP})
-    assert r.status_code == 200  # a whole /api/stability-maps job answer is accepted too
+    # the page asks for the figure of a finished job by its id; a posted body is the result itself
+    _error(await client.post("/api/figures/stability-map", json={"result": MAP}), 422, "x_values")
 
 
 @pytest.mark.parametrize("name", ["trajectory.csv", "trajectory.json", "animation.html"])

@@ -22,12 +22,17 @@ def _columns_from_dict(data: dict) -> dict[str, np.ndarray]:
     cols = {k: np.array(data[k], dtype=float) for k in ("t", "x", "y", "dx", "dy")}
     cols["phase"] = np.array([PHASE_NAMES.index(v) for v in data["phase"]], dtype=float)
     for leg in data["legs"]:
-        for name in ("foot_x", "in_contact", "length", "force", "force_x", "force_y"):
+        for name in LEG_COLUMNS:
             values = [np.nan if v is None else v for v in leg[name]]
             cols[f"leg{leg['leg']}_{name}"] = np.array(values, dtype=float)
     for name, values in data["energy"].items():
         cols[f"energy_{name}"] = np.array(values, dtype=float)
     return cols
+
+
+#: per-leg columns, in the order of Trajectory.columns() (foot_y: the ground height under the
+#: foot, NaN while the leg swings)
+LEG_COLUMNS = ("foot_x", "in_contact", "length", "force", "force_x", "force_y", "foot_y")
 
 
 def _expected_columns(traj) -> dict[str, np.ndarray]:
@@ -37,9 +42,9 @@ def _expected_columns(traj) -> dict[str, np.ndarray]:
 def test_columns_are_the_trajectory_arrays(traj):
     cols = traj.columns()
     assert list(cols)[:6] == ["t", "x", "y", "dx", "dy", "phase"]
-    assert len(cols) == 6 + 2 * 6 + 4
+    assert len(cols) == 6 + 2 * len(LEG_COLUMNS) + 4
     for leg in traj.legs:
-        for name in ("foot_x", "in_contact", "length", "force", "force_x", "force_y"):
+        for name in LEG_COLUMNS:
             assert cols[f"leg{leg.leg}_{name}"] is getattr(leg, name)
     assert cols["energy_total"] is traj.energy.total and cols["y"] is traj.y
 
@@ -57,7 +62,8 @@ def test_json_round_trip(traj, tmp_path):
     assert WalkerParams(**data["params"]) == traj.params
     assert StartState(**data["start"]) == traj.start
     assert data["events"] == [
-        {"t": e.t, "kind": e.kind, "leg": e.leg, "foot_x": e.foot_x} for e in traj.events
+        {"t": e.t, "kind": e.kind, "leg": e.leg, "foot_x": e.foot_x, "foot_y": e.foot_y}
+        for e in traj.events
     ]
     assert data["legs"][1]["foot_x"][0] is None  # leg 2 swings at the start: null, not NaN
     assert data["phase"][0] == "single_support"

@@ -68,7 +68,7 @@ def _field_error(err: dict[str, Any]) -> dict[str, str]:
         ctx = err.get("ctx") or {}
         where = f" at position {loc[-1]}" if loc else ""
         return {"field": "", "type": kind,
-                "message": f"malformed JSON{where}: {ctx.get('error', msg)}"}  # fmt: skip
+                "message": f"request body: malformed JSON{where}: {ctx.get('error', msg)}"}  # fmt: skip
     msg = msg.removeprefix("Value error, ")
     field = ".".join(loc)
     if not field and kind in ("model_attributes_type", "dict_type", "model_type"):
@@ -107,7 +107,7 @@ async def _value_error(_: Request, exc: ValueError) -> ORJSONResponse:
 async def _http_error(_: Request, exc: StarletteHTTPException) -> ORJSONResponse:
     detail = str(exc.detail)
     if exc.status_code == 400 and detail == "There was an error parsing the body":
-        detail = "malformed JSON: the request body is not valid UTF-8 JSON text"
+        detail = "request body: malformed JSON: not valid UTF-8 JSON text"
     return ORJSONResponse(error_body(detail), status_code=exc.status_code, headers=exc.headers)
 
 
