@@ -102,7 +102,7 @@ async def test_robustness_endpoint_matches_the_library(client):
     assert r.status_code == 200
     out = r.json()
     p = WalkerParams()
-    gait = find_gaits(p)[0]
+    gait = find_gaits(p, "walking")[0]
     assert out["gait"]["y"] == gait.y
     assert out["results"]["step_down"]["limit"] == max_step_down(p, gait).limit
     assert out["results"]["push_forward"]["limit"] == walker_core.max_push(p, gait).limit
@@ -149,7 +149,7 @@ def test_robustness_map_cells_equal_the_single_experiment(tmp_path):
             assert (math.isnan(h) and math.isnan(m.max_step_down[i, j])) or h == m.max_step_down[
                 i, j
             ]
-            gaits = find_gaits(p)
+            gaits = find_gaits(p, "walking")
             best = gaits[0] if gaits else None
             if best is not None:
                 assert abs(m.spectral_radius[i, j] - best.spectral_radius) < 1e-12

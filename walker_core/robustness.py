@@ -291,6 +291,11 @@ def _gait_state(params: WalkerParams, gait: Any) -> tuple[np.ndarray, float]:
         raise ValueError(
             f"gait must be a PeriodicGait (from find_gaits) or a GaitRow, got {type(gait).__name__}"
         )
+    if getattr(gait, "kind", "walking") != "walking":
+        raise ValueError(
+            "gait: a running gait; the experiments start at a walking gait's vertical leg "
+            "orientation (use find_gaits(params, 'walking'))"
+        )
     v2 = gk.speed_squared(params.as_array(), params.energy, 0.0, gait.y, gait.dy)
     if not v2 > 0.0 or not 0.0 < gait.y < params.rest_length:
         raise ValueError("gait: its VLO state is not a valid single-support state at params")

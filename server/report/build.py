@@ -54,9 +54,11 @@ CAPTIONS = {
     "fig9": "Deviation of the kinetic and potential energy from their means over one step (the "
     "run's last complete step).",
     "map": "Smallest spectral radius of the periodic walking gaits around the parameters (the "
-    "star); green cells are stable (spectral radius < 1).",
-    "rmap": "Largest step down survived (60 s of walking) by the most stable gait around the "
-    "parameters (the star); empty cells have no stable gait.",
+    "star); green cells are stable walking (spectral radius < 1); cells with running gaits but "
+    "no walking gait are coloured by the running gaits' radius (oranges), stable running cells "
+    "are crossed.",
+    "rmap": "Largest step down survived (60 s of walking) by the most stable walking gait around "
+    "the parameters (the star); empty cells have no stable walking gait.",
 }
 #: the robustness experiments of the report, on the most stable gait
 ROBUSTNESS_EXPERIMENTS = ("step_down", "step_up", "push_forward", "push_backward", "push_up",
@@ -228,13 +230,14 @@ def build_report(
         say(f"stability map, {map_size} x {map_size} cells ({timings['stability_map']:.1f} s)")
 
     limits = None
-    if robustness and gaits:
+    walking = [g for g in gaits if getattr(g, "kind", "walking") == "walking"]
+    if robustness and walking:
         t0 = time.perf_counter()
         limits = {}
         for name in ROBUSTNESS_EXPERIMENTS:
             kind, direction = name.split("_")
             fn = walker_core.max_step if kind == "step" else walker_core.max_push
-            limits[name] = fn(params, gaits[0], direction)
+            limits[name] = fn(params, walking[0], direction)
         timings["robustness"] = time.perf_counter() - t0
         say(f"step and push limits of gait 1 ({timings['robustness']:.1f} s)")
     rmap = None
@@ -355,9 +358,11 @@ def _map_summary(smap) -> dict[str, Any] | None:
     if smap is None:
         return None
     rho = np.asarray(smap.spectral_radius, dtype=float)
+    rho_r = np.asarray(smap.running_spectral_radius, dtype=float)
     return {
         "touchdown_angles": np.asarray(smap.x_values, dtype=float),
         "stiffnesses": np.asarray(smap.y_values, dtype=float),
         "cells": int(rho.size),
         "stable_cells": int(np.sum(np.isfinite(rho) & (rho < 1.0))),
+        "stable_running_cells": int(np.sum(np.isfinite(rho_r) & (rho_r < 1.0))),
     }

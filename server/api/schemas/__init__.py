@@ -19,7 +19,7 @@ from .common import (
 )
 from .gaits import Complex, ConvergenceOut, GaitOut, GaitsRequest, GaitsResponse
 from .ground import FlatGroundIn, GroundIn, RoughGroundIn, StepGroundIn, StepIn
-from .maps import GridAxis, MapJob, StabilityMapRequest
+from .maps import GridAxis, MapJob, StabilityMapRequest, StabilityMapResult
 from .simulate import (
     EnergyOut,
     EventOut,
@@ -59,6 +59,7 @@ __all__ = [
     "SimulateRequest",
     "SimulateResponse",
     "StabilityMapRequest",
+    "StabilityMapResult",
     "StartIn",
     "StartOut",
     "sample_count",

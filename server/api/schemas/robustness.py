@@ -17,7 +17,8 @@ DEFAULT_EXPERIMENTS = ["step_down", "step_up", "push_forward", "push_backward"]
 
 
 class RobustnessRequest(ParamsIn):
-    """Parameters, which gait (index into the gaits of POST /api/gaits, most stable first) and
+    """Parameters, which walking gait (index into the walking gaits of POST /api/gaits, most
+    stable first) and
     which experiments. Every run lasts 60 s (the survival rule); limits to 1e-4 m or m/s."""
 
     model_config = ConfigDict(
