@@ -218,13 +218,15 @@ def write_png(result, path: Path) -> None:
         sy, sx = np.nonzero(stable_r)
         ax.scatter(x[sx], y[sy], c="none", edgecolors="k", marker="s", s=30)
     sy, sx = np.nonzero(np.asarray(result.n_stable) > 0)
-    ax.scatter(x[sx], y[sy], s=max(1.0, 2000.0 / stable_r.size), c="white", marker=".",
-               linewidths=0)  # fmt: skip
+    ax.scatter(x[sx], y[sy], s=max(5.0, 2000.0 / stable_r.size), c="white", marker="o",
+               edgecolors="k", linewidths=0.3)  # fmt: skip
     ax.set_xlabel(labels[result.x_name])
     ax.set_ylabel(labels[result.y_name])
     ax.set_title(_title(result), fontsize=9)
     handles = [
-        plt.Line2D([], [], color="white", marker=".", ls="", mec="k", label="stable walking"),
+        plt.Line2D(
+            [], [], color="white", marker="o", ls="", mec="k", mew=0.5, ms=4, label="stable walking"
+        ),
         Patch(facecolor="none", edgecolor="k", hatch="////", label="stable running"),
         plt.Line2D([], [], color="#d62728", label="walking radius = 1"),
         plt.Line2D([], [], color="#1f3fbf", ls="--", label="running radius = 1"),
