@@ -256,9 +256,9 @@ def search_running(par, energy, n_scan, rtol, seed_rtol, res_tol, found, stats):
        brackets both zeros if it finds one;
     4. each bracketed zero is polished by the secant method at rtol until |P(y) - y| < res_tol.
     Fixed points closer than 1e-7 m are merged. Writes rows (COL_*) into `found` (MAX_GAITS,
-    N_COLS); stats[0] = step-map calls of scan and brackets, stats[1] = scan points whose step was
-    a running step ("ok"), stats[2] = scan points whose step was "mixed". Returns the number of
-    gaits found.
+    N_COLS); stats[0] = step-map calls (each bracket counted as 20), stats[1] = scan points whose
+    step was a running step ("ok"), stats[2] = scan points whose step was "mixed". Returns the
+    number of gaits found.
     """
     for q in range(3):
         stats[q] = 0.0
