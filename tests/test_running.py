@@ -353,3 +353,17 @@ def test_gait_of_recognises_a_running_gait(classic):
     conv = gait_of(traj, classic)
     assert traj.gait == "running" and conv.gait is classic[0] and conv.converged
     assert conv.converged_after_steps < 20
+
+
+def test_a_long_flight_at_low_gravity_is_sampled_coarsely_and_its_peak_force_kept():
+    """At g = 0.001 m/s^2 the assignment's walker has a running gait with a 1,599 s flight: its
+    trajectory is capped at 20,000 samples, and its peak force (from the stance sampled on its
+    own) equals the dynamically similar walker's, in body weights."""
+    from walker_core.similarity import scaled_problem
+
+    p = WalkerParams(gravity=0.001)
+    (gait,) = find_gaits(p, kind="running")
+    assert gait.step_duration > 1000.0 and len(gait.trajectory.t) <= 20_001
+    (similar,) = find_gaits(scaled_problem(p)[0], kind="running")
+    assert gait.peak_vertical_force == pytest.approx(similar.peak_vertical_force, rel=1e-6)
+    assert gait.eigenvalues[0].real == pytest.approx(similar.eigenvalues[0].real, abs=1e-9)

@@ -37,6 +37,7 @@ RESIDUAL_TOLERANCE = 1e-11  # |P(s) - s| at an accepted fixed point, m and m/s
 JACOBIAN_STEP = 1e-4  # central-difference step (and half of it, for Richardson), m and m/s
 SYMMETRIC_TOLERANCE = 1e-8  # |dy| at VLO below which a gait counts as symmetric, m/s
 TRAJECTORY_DT = 1e-3  # s
+MAX_TRAJECTORY_SAMPLES = 20_000  # per gait trajectory (a longer step is sampled more coarsely)
 
 
 @dataclass(frozen=True, slots=True)
@@ -70,15 +71,17 @@ class PeriodicGait:
     step_duration (s) and step_length (m, between consecutive stance feet) of one step (VLO to
     VLO, or apex to apex); mean_speed = step_length / step_duration (m/s);
     double_support_fraction of the step (0 for running); peak_vertical_force of a leg (body
-    weights, over the 1 ms samples of the step); eigenvalues: the Floquet multipliers of the
+    weights, over the 1 ms samples of the step; of a running gait, over its stance sampled at
+    1 ms); eigenvalues: the Floquet multipliers of the
     step-to-step map, largest modulus first (two for walking, one real one for running: the
     running map is 1-D at fixed energy); spectral_radius = max |eigenvalue|; stable =
     spectral_radius < 1; symmetric: the step is time-reversal symmetric (walking: |dy| < 1e-8
     at VLO; running: take-off angle = touchdown angle within 1e-7 rad); residual = |P(s) - s| at
     the fixed point; trajectory: one step, sampled at 1 ms (at its two ends if the step is
-    shorter). duty_factor: the fraction of a stride (two steps) each foot is on the ground
-    (walking 0.5 + double_support_fraction / 2; running < 0.5); flight_fraction: fraction of the
-    step with both legs off the ground (0 for walking).
+    shorter; at most 20,000 samples: a step longer than 20 s, e.g. a long flight at low
+    gravity, is sampled more coarsely). duty_factor: the fraction of a stride (two steps) each
+    foot is on the ground (walking 0.5 + double_support_fraction / 2; running < 0.5);
+    flight_fraction: fraction of the step with both legs off the ground (0 for walking).
     """
 
     params: WalkerParams
@@ -232,7 +235,7 @@ def gait_rows(params: WalkerParams, rtol: float = RTOL) -> tuple[list[GaitRow], 
 
 def _gait_from_row(params: WalkerParams, row: GaitRow) -> PeriodicGait:
     start = StartState(x=0.0, y=row.y, dy=row.dy, foot_1=0.0, foot_2=None)
-    dt = min(TRAJECTORY_DT, row.step_duration)  # a step shorter than 1 ms: its two ends
+    dt = _trajectory_dt(row.step_duration)
     traj = simulate(params, duration=row.step_duration, sample_dt=dt, start=start)
     bw = params.body_weight
     peak = max(float(np.max(leg.force_y)) for leg in traj.legs) / bw
@@ -248,11 +251,31 @@ def _gait_from_row(params: WalkerParams, row: GaitRow) -> PeriodicGait:
     )  # fmt: skip
 
 
+def _trajectory_dt(duration: float) -> float:
+    """1 ms, or the step's two ends if it is shorter, or coarser for a step longer than
+    MAX_TRAJECTORY_SAMPLES ms (a long flight at low gravity)."""
+    return max(min(TRAJECTORY_DT, duration), duration / MAX_TRAJECTORY_SAMPLES)
+
+
+def _running_peak_force(params: WalkerParams, row: RunningGaitRow) -> float:
+    """Peak vertical leg force (body weights) of a running gait's stance, from a run of the
+    stance alone sampled at 1 ms (or 1/200 of the stance): it starts falling 1e-9 l0 above the
+    touchdown height with the gait's speed, so however long the flight, the stance is sampled
+    finely."""
+    g = params.gravity
+    y0 = params.touchdown_height + 1e-9 * params.rest_length
+    start = StartState(x=0.0, y=y0, dy=-math.sqrt(2.0 * g * max(row.y - y0, 0.0)), foot_1=None,
+                       foot_2=None, next_touchdown_leg=2)  # fmt: skip
+    dt = min(TRAJECTORY_DT, row.stance_time / 200.0)
+    traj = simulate(params, duration=row.stance_time + 2.0 * dt, sample_dt=dt, start=start)
+    return max(float(np.max(leg.force_y)) for leg in traj.legs) / params.body_weight
+
+
 def _running_gait_from_row(params: WalkerParams, row: RunningGaitRow) -> PeriodicGait:
     start = StartState(x=0.0, y=row.y, dy=0.0, foot_1=None, foot_2=None, next_touchdown_leg=2)
-    dt = min(TRAJECTORY_DT, row.step_duration)
-    traj = simulate(params, duration=row.step_duration, sample_dt=dt, start=start)
-    peak = max(float(np.max(leg.force_y)) for leg in traj.legs) / params.body_weight
+    traj = simulate(params, duration=row.step_duration, sample_dt=_trajectory_dt(row.step_duration),
+                    start=start)  # fmt: skip
+    peak = _running_peak_force(params, row)
     radius = row.spectral_radius
     asymmetry = abs(math.radians(row.takeoff_angle) - params.touchdown_angle_rad)
     return PeriodicGait(
