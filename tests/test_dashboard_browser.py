@@ -92,7 +92,11 @@ class Tab:
     """One page with its console errors and every request URL recorded."""
 
     def __init__(self, browser, base_url: str, query: str = ""):
-        self.context = browser.new_context(viewport={"width": 1500, "height": 1100})
+        # bypass_csp: Playwright's wait_for_function evaluates its predicate with eval, which the
+        # page's CSP forbids; the page under its real CSP is tests/test_csp_browser.py
+        self.context = browser.new_context(
+            viewport={"width": 1500, "height": 1100}, bypass_csp=True
+        )
         self.page = self.context.new_page()
         self.errors: list[str] = []
         self.requests: list[str] = []
@@ -331,17 +335,16 @@ def test_clicking_a_stability_map_cell_sets_the_sliders(tab):
               "fixed_value": 810.0}  # fmt: skip
     job = {"id": "stand-in", "status": "finished", "done": 6, "total": 6, "result": result}
     tab.page.route("**/api/stability-maps", lambda route: route.fulfill(json=job))
+
     # the page asks for the figure of the job by its id: drawn by the server from the stand-in
-    fig = json.loads(
-        urllib.request.urlopen(
-            urllib.request.Request(
-                tab.page.url.split("?")[0].rstrip("/") + "/api/figures/stability-map",
-                data=json.dumps(result).encode(),
-                headers={"Content-Type": "application/json"},
-            )
-        ).read()
-    )
-    tab.page.route("**/api/figures/stability-map/stand-in?*", lambda r: r.fulfill(json=fig))
+    def figure(route):
+        query = route.request.url.split("?", 1)[1]
+        url = tab.page.url.split("?")[0].rstrip("/") + "/api/figures/stability-map?" + query
+        req = urllib.request.Request(url, data=json.dumps(result).encode(),
+                                     headers={"Content-Type": "application/json"})  # fmt: skip
+        route.fulfill(json=json.loads(urllib.request.urlopen(req).read()))
+
+    tab.page.route("**/api/figures/stability-map/stand-in?*", figure)
     tab.page.click("#map-compute")
     tab.page.wait_for_function(
         "document.getElementById('stability-map').data?.length >= 3", timeout=20_000

@@ -45,9 +45,12 @@ CSP = (
 )
 #: The viser client page (/viser/): the same, except that its single-file build is one inline
 #: loader that decompresses the client with WebAssembly and inserts it as an inline module, so
-#: inline scripts and WebAssembly compilation are allowed there (still nothing from elsewhere;
-#: the page is a static file of the viser package, with no content from requests).
-VISER_CSP = CSP.replace("script-src 'self'", "script-src 'self' 'unsafe-inline' 'wasm-unsafe-eval'")
+#: inline scripts and WebAssembly compilation are allowed there, and it fetches its own
+#: embedded data: URLs (still nothing from elsewhere; the page is a static file of the viser
+#: package, with no content from requests).
+VISER_CSP = CSP.replace(
+    "script-src 'self'", "script-src 'self' 'unsafe-inline' 'wasm-unsafe-eval'"
+).replace("connect-src 'self'", "connect-src 'self' data: blob:")
 _HEADERS = [
     (b"x-content-type-options", b"nosniff"),
     (b"x-frame-options", b"SAMEORIGIN"),
