@@ -6,8 +6,9 @@ frame rate each of 20 simultaneous sessions receives.
 Starts `walker serve` on a free loopback port in a subprocess. Latency: time
 from a slider's input event to the page having redrawn every panel with the answer (debounce
 included), measured in the page with performance.now(). Frames: each session is a Python
-websocket client speaking viser's protocol through the same-origin relay (`/viser/ws/{id}`), with
-its control websocket open and a 10 s run loaded; it counts the scene messages it receives.
+websocket client speaking viser's protocol through the same-origin relay
+(`/viser/ws/{id}/{token}`), with its control websocket open and a 10 s run loaded; it counts
+the scene messages it receives.
 Targets (issue 5): latency p95 <= 150 ms; every session >= 30 frames/s.
 """
 
@@ -122,14 +123,16 @@ async def one_session(base_ws: str, base_http: str, k: int, seconds: float) -> f
 
     sid = f"bench{k:04d}session"
     control = await websockets.connect(f"{base_ws}/api/dashboard/sessions/{sid}")
+    token = json.loads(await control.recv())["token"]  # the session's secret, sent first
     async with httpx.AsyncClient() as client:
         r = await client.post(
             f"{base_http}/api/figures?session={sid}&seq=1",
             json={"touchdown_angle": 68.0, "stiffness": 10000.0, "energy": 810.0},
+            headers={"X-Walker-Session-Token": token},
         )
         r.raise_for_status()
     viser_ws = await websockets.connect(
-        f"{base_ws}/viser/ws/{sid}", subprotocols=["viser-v1.1.1"], max_size=None
+        f"{base_ws}/viser/ws/{sid}/{token}", subprotocols=["viser-v1.1.1"], max_size=None
     )
     camera = _messages.ViewerCameraMessage(
         wxyz=(1.0, 0.0, 0.0, 0.0),

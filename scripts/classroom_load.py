@@ -5,7 +5,8 @@ POST /api/figures (simulate 10 s at 5 ms and build the Figures 3-9), then, toget
 POST /api/gaits (find_gaits + convergence) and POST /api/figures/gaits (Figure 7 redrawn).
 Every student draws fresh random parameters near the assignment's, so the server's caches do not
 help. With --tabs each student also holds a dashboard tab's 3D session the way the page does: the
-control websocket /api/dashboard/sessions/{id} and a viser client through the relay /viser/ws/{id}
+control websocket /api/dashboard/sessions/{id} and a viser client through the relay
+/viser/ws/{id}/{token}
 (it sends a camera message, as the browser does, and then receives the animation), and the
 parameter changes go to that session, so the server animates every student's walker at once.
 For each class size the script prints the parameter changes served per second, the p50 / p95
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import json
 import os
 import random
 import socket
@@ -84,47 +86,54 @@ _CAMERA = msgspec.msgpack.encode(
 )  # fmt: skip
 
 
-async def _tab(url: str, sid: str, ready: asyncio.Event, stop: asyncio.Event, frames: list):
-    """One dashboard tab's 3D side: control socket + viser client; counts animation frames."""
+async def _tab(url, sid, ready, stop, frames, token: list):
+    """One dashboard tab's 3D side: control socket (its first message gives the session's token)
+    + viser client through the relay; counts animation frames."""
     ws_url = url.replace("http://", "ws://")
-    async with (
-        websockets.connect(f"{ws_url}/api/dashboard/sessions/{sid}") as control,
-        websockets.connect(
-            f"{ws_url}/viser/ws/{sid}", subprotocols=[f"viser-v{viser_version}"], max_size=None
-        ) as scene,
-    ):
-        await scene.send(_CAMERA)
-        ready.set()
-        counted = None  # frames are counted once the first run is in the scene
+    async with websockets.connect(f"{ws_url}/api/dashboard/sessions/{sid}") as control:
+        hello = json.loads(await control.recv())
+        token.append(hello["token"])
+        async with websockets.connect(
+            f"{ws_url}/viser/ws/{sid}/{hello['token']}", subprotocols=[f"viser-v{viser_version}"],
+            max_size=None,
+        ) as scene:  # fmt: skip
+            await _count(control, scene, ready, stop, frames)
 
-        async def drain_control():
-            async for _ in control:
-                pass
 
-        drain = asyncio.create_task(drain_control())
-        try:
-            while not stop.is_set():
-                try:
-                    await asyncio.wait_for(scene.recv(), timeout=0.5)
-                except TimeoutError:
-                    continue
-                if counted is None:
-                    counted = [time.perf_counter(), 0]
-                counted[1] += 1
-        finally:
-            drain.cancel()
-        if counted is not None:
-            frames.append(counted[1] / max(time.perf_counter() - counted[0], 1e-9))
-        else:
-            frames.append(0.0)
+async def _count(control, scene, ready, stop, frames) -> None:
+    await scene.send(_CAMERA)
+    ready.set()
+    counted = None  # frames are counted once the first run is in the scene
+
+    async def drain_control():
+        async for _ in control:
+            pass
+
+    drain = asyncio.create_task(drain_control())
+    try:
+        while not stop.is_set():
+            try:
+                await asyncio.wait_for(scene.recv(), timeout=0.5)
+            except TimeoutError:
+                continue
+            if counted is None:
+                counted = [time.perf_counter(), 0]
+            counted[1] += 1
+    finally:
+        drain.cancel()
+    if counted is not None:
+        frames.append(counted[1] / max(time.perf_counter() - counted[0], 1e-9))
+    else:
+        frames.append(0.0)
 
 
 async def _student(client, rng, deadline, think, duration, out, url=None, frames=None) -> None:
     sid = f"load{rng.getrandbits(64):016x}"
-    stop, ready, tab = asyncio.Event(), asyncio.Event(), None
+    stop, ready, tab, token = asyncio.Event(), asyncio.Event(), None, []
     if frames is not None:
-        tab = asyncio.create_task(_tab(url, sid, ready, stop, frames))
+        tab = asyncio.create_task(_tab(url, sid, ready, stop, frames, token))
         await asyncio.wait_for(ready.wait(), 30)
+    headers = {"X-Walker-Session-Token": token[0]} if token else {}
     await asyncio.sleep(rng.uniform(0, think))  # students do not all move at once
     seq = 0
     while time.perf_counter() < deadline:
@@ -133,7 +142,7 @@ async def _student(client, rng, deadline, think, duration, out, url=None, frames
         t0 = time.perf_counter()
         try:
             query = f"?session={sid}&seq={seq}" if tab is not None else ""
-            r = await client.post(f"/api/figures{query}", json=sim)
+            r = await client.post(f"/api/figures{query}", json=sim, headers=headers)
             t1 = time.perf_counter()
             g, f = await asyncio.gather(
                 client.post("/api/gaits", json=gaits),
