@@ -256,6 +256,7 @@ async def attack_3(base: str) -> str:
             return r.status_code, time.perf_counter() - t0
 
         waits = asyncio.gather(*(waited(sid, token) for sid, token, _ in tabs))
+        await asyncio.sleep(0.5)  # the four waited exports are in first
         port = int(base.rsplit(":", 1)[1])
         for k in range(45):  # fire and forget: send the request, hang up at once
             sid, token, _ = tabs[k % 4]
@@ -263,15 +264,36 @@ async def attack_3(base: str) -> str:
             s = socket.create_connection(("127.0.0.1", port))
             s.sendall(f"GET {path} HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\n\r\n".encode())
             s.close()
+        await asyncio.sleep(0.5)
         t0 = time.perf_counter()
         await client.post(base + "/api/figures", json=TINY_RUN)
         figures_ms = (time.perf_counter() - t0) * 1000
         done = await asyncio.wait_for(waits, 300)
     for _, _, control in tabs:
         await control.close()
+    busy = await asyncio.to_thread(_busy_after, base)
     slowest = max(t for _, t in done)
     return (f"waited exports {[c for c, _ in done]} (slowest {slowest:.1f} s); "
-            f"/api/figures during: {figures_ms:.0f} ms")  # fmt: skip
+            f"/api/figures during: {figures_ms:.0f} ms; {busy}")  # fmt: skip
+
+
+def _busy_after(base: str) -> str:
+    """How long the server stays busy once the export clients have gone (CPU above 20 %)."""
+    pid = int(os.environ.get("_BENCH_SERVER_PID", "0"))
+    if not pid:
+        return ""
+    proc = psutil.Process(pid)
+    busy_until, t0 = 0.0, time.monotonic()
+    last = sum(proc.cpu_times()[:2])
+    while time.monotonic() - t0 < 60:
+        time.sleep(1.0)
+        now = sum(proc.cpu_times()[:2])
+        if now - last > 0.2:
+            busy_until = time.monotonic() - t0
+        elif time.monotonic() - t0 - busy_until > 5:
+            break
+        last = now
+    return f"server busy for {busy_until:.0f} s after the clients left"
 
 
 def attack_4(base: str, hold_s: float) -> str:
@@ -314,6 +336,7 @@ def main() -> None:
                 raise SystemExit("walker serve did not come up")
             time.sleep(0.5)
         probe = Probe(proc.pid, base)
+        os.environ["_BENCH_SERVER_PID"] = str(proc.pid)
         time.sleep(20)  # map workers warm up
         idle_rss, idle_workers = probe.server_rss(), probe.workers_rss()
         c0 = probe.cpu_seconds()

@@ -385,7 +385,7 @@ def test_sessions_end_cleanly_when_tabs_close(browser, base_url):
 
 
 def _wait_idle(base_url: str) -> dict:
-    for _ in range(300):  # a closed tab's session lives on for its grace time (10 s)
+    for _ in range(300):  # a closed tab's session lives on for its grace time (5 s)
         status = _status(base_url)
         if status["sessions"] == status["viser_clients"] == status["relays"] == 0:
             return status

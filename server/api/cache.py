@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import dataclasses
 import sys
 import threading
@@ -51,6 +53,24 @@ def held_bytes(value: Any) -> int:
             stack.extend(obj.keys())
             stack.extend(obj.values())
     return total
+
+
+_LIBC = None
+
+
+def trim_heap() -> None:
+    """Give freed heap memory back to the operating system (glibc's malloc_trim; a no-op
+    elsewhere): arrays of a few MB freed by an expired session or an evicted entry otherwise
+    stay in the process's RSS."""
+    global _LIBC
+    if _LIBC is None:
+        name = ctypes.util.find_library("c")
+        try:
+            _LIBC = ctypes.CDLL(name) if name else False
+        except OSError:
+            _LIBC = False
+    if _LIBC and hasattr(_LIBC, "malloc_trim"):
+        _LIBC.malloc_trim(0)
 
 
 class LRUCache(Generic[V]):

@@ -63,7 +63,7 @@ JSON_BYTES_PER_SAMPLE = 420  # upper estimate of one sample in /api/simulate JSO
 MAX_SESSIONS = 64  # tabs connected at once; more get 429 (HTTP) / close code 4429 (websocket)
 #: a tab's session lives while its control websocket is open, and this long after it closes
 #: (so a reconnect after a network blip keeps the run); then it is deleted
-SESSION_GRACE_SECONDS = 10.0
+SESSION_GRACE_SECONDS = 5.0
 SESSION_MAX_BYTES = 4 * 1024**2  # a session's 3D scene copy of its run (longer runs are thinned)
 WS_MAX_MESSAGE_BYTES = 64 * 1024  # a message a browser may send on either websocket
 

@@ -29,6 +29,7 @@ import numpy as np
 import viser
 
 from ..api import limits as L
+from ..api.cache import trim_heap
 from ..figures import LEG_COLOURS
 
 FRAME_RATE = 60.0  # animation frames per second sent to each tab
@@ -495,6 +496,7 @@ class SceneHost:
             if session is None or session.expires is None or time.monotonic() < session.expires:
                 return
             self._drop(session)
+        trim_heap()  # its run's arrays go back to the system, not only to malloc
 
     def _drop(self, session: Session) -> None:
         """Forget a session and clear its viewer's scene (the lock is held)."""
