@@ -268,7 +268,10 @@ async def attack_3(base: str) -> str:
         t0 = time.perf_counter()
         await client.post(base + "/api/figures", json=TINY_RUN)
         figures_ms = (time.perf_counter() - t0) * 1000
-        done = await asyncio.wait_for(waits, 300)
+        try:
+            done = await asyncio.wait_for(waits, 300)
+        except TimeoutError:
+            done = [("timed out", 300.0)]
     for _, _, control in tabs:
         await control.close()
     busy = await asyncio.to_thread(_busy_after, base)

@@ -37,6 +37,7 @@ from . import scene
 POOL_THREAD = re.compile(r".*_\d+$")  # ThreadPoolExecutor workers: shared pools, not per tab
 SESSION_ID = re.compile(r"^[A-Za-z0-9_-]{8,64}$")
 TIME_PUSH_SECONDS = 0.05  # how often a tab is told its animation time
+IDLE_PUSH_SECONDS = 0.25  # ... while it has no 3D viewer attached
 TOKEN_HEADER = "x-walker-session-token"
 COOKIE_PREFIX = "walker_session_"
 
@@ -276,7 +277,10 @@ def mount(app: FastAPI) -> None:
                 if state != last:
                     await websocket.send_text(orjson.dumps({"type": "state", **state}).decode())
                     last = state
-                await asyncio.sleep(TIME_PUSH_SECONDS)
+                # a tab without its 3D viewer (yet) needs the time less often
+                await asyncio.sleep(
+                    TIME_PUSH_SECONDS if session.client is not None else IDLE_PUSH_SECONDS
+                )
 
         pusher = asyncio.create_task(push_time())
         try:
