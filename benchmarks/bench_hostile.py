@@ -252,7 +252,10 @@ async def attack_3(base: str) -> str:
 
         async def waited(sid, token):
             t0 = time.perf_counter()
-            r = await client.get(url(sid, token))
+            try:
+                r = await client.get(url(sid, token), timeout=240)
+            except httpx.TimeoutException:
+                return "no answer in 240 s", time.perf_counter() - t0
             return r.status_code, time.perf_counter() - t0
 
         waits = asyncio.gather(*(waited(sid, token) for sid, token, _ in tabs))
@@ -266,8 +269,11 @@ async def attack_3(base: str) -> str:
             s.close()
         await asyncio.sleep(0.5)
         t0 = time.perf_counter()
-        await client.post(base + "/api/figures", json=TINY_RUN)
-        figures_ms = (time.perf_counter() - t0) * 1000
+        try:
+            await client.post(base + "/api/figures", json=TINY_RUN, timeout=120)
+            figures = f"{(time.perf_counter() - t0) * 1000:.0f} ms"
+        except httpx.TimeoutException:
+            figures = "no answer in 120 s"
         try:
             done = await asyncio.wait_for(waits, 300)
         except TimeoutError:
@@ -277,7 +283,7 @@ async def attack_3(base: str) -> str:
     busy = await asyncio.to_thread(_busy_after, base)
     slowest = max(t for _, t in done)
     return (f"waited exports {[c for c, _ in done]} (slowest {slowest:.1f} s); "
-            f"/api/figures during: {figures_ms:.0f} ms; {busy}")  # fmt: skip
+            f"/api/figures during: {figures}; {busy}")  # fmt: skip
 
 
 def _busy_after(base: str) -> str:
@@ -322,6 +328,7 @@ def main() -> None:
     ap.add_argument("--repo", type=Path, default=ROOT, help="checkout to serve (PYTHONPATH)")
     ap.add_argument("--tiny", type=int, default=2000, help="tiny tabless sessions in attack 2")
     ap.add_argument("--label", default=None)
+    ap.add_argument("--only", default="1,2,3,4", help="attacks to run, e.g. 3,4")
     args = ap.parse_args()
     port = free_port()
     base = f"http://127.0.0.1:{port}"
@@ -354,7 +361,8 @@ def main() -> None:
             ("3 3D export", lambda: asyncio.run(attack_3(base))),
             ("4 slow readers", lambda: attack_4(base, 20.0)),
         ]
-        for name, attack in attacks:
+        chosen = {int(a) for a in args.only.split(",")}
+        for name, attack in [a for a in attacks if int(a[0][0]) in chosen]:
             probe.start()
             t0 = time.perf_counter()
             result = attack()
