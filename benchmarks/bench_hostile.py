@@ -45,7 +45,7 @@ LONG_RUN = {"touchdown_angle": 68.0, "stiffness": 10000.0, "energy": 810.0, "dur
             "sample_dt": 0.005}  # fmt: skip
 TINY_RUN = {"touchdown_angle": 68.0, "stiffness": 10000.0, "energy": 810.0, "duration": 1.0,
             "sample_dt": 0.01}  # fmt: skip
-BIG_REQUEST = json.dumps({**LONG_RUN, "sample_dt": 0.003}).encode()  # 200,001 samples
+BIG_REQUEST = json.dumps({**LONG_RUN, "sample_dt": 0.0030000151}).encode()  # 200,000 samples
 
 
 def free_port() -> int:
