@@ -112,7 +112,8 @@ def test_dashboard_works_under_its_csp(base_url):
             frame = next(f for f in page.frames if "/viser/" in f.url)
             _poll(frame, "document.querySelector('canvas') !== null", timeout=90)
             time.sleep(3.0)  # let SwiftShader draw a few frames
-            shot = page.locator("#viewer").screenshot()
+            box = page.locator("#viewer").bounding_box()
+            shot = page.screenshot(clip=box, timeout=60_000, animations="allow")
             assert _non_blank_fraction(shot) > 0.05, "the 3D canvas looks blank under the CSP"
             violations = [("page", v) for v in page.evaluate("window.__csp")] + [
                 ("viser", v) for v in frame.evaluate("window.__csp || []")
