@@ -376,17 +376,16 @@ def test_clicking_a_stability_map_cell_sets_the_sliders(tab):
               "fixed_value": 810.0}  # fmt: skip
     job = {"id": "stand-in", "status": "finished", "done": 6, "total": 6, "result": result}
     tab.page.route("**/api/stability-maps", lambda route: route.fulfill(json=job))
+
     # the page asks for the figure of the job by its id: drawn by the server from the stand-in
-    fig = json.loads(
-        urllib.request.urlopen(
-            urllib.request.Request(
-                tab.page.url.split("?")[0].rstrip("/") + "/api/figures/stability-map",
-                data=json.dumps(result).encode(),
-                headers={"Content-Type": "application/json"},
-            )
-        ).read()
-    )
-    tab.page.route("**/api/figures/stability-map/stand-in?*", lambda r: r.fulfill(json=fig))
+    def figure(route):
+        query = route.request.url.split("?", 1)[1]
+        url = tab.page.url.split("?")[0].rstrip("/") + "/api/figures/stability-map?" + query
+        req = urllib.request.Request(url, data=json.dumps(result).encode(),
+                                     headers={"Content-Type": "application/json"})  # fmt: skip
+        route.fulfill(json=json.loads(urllib.request.urlopen(req).read()))
+
+    tab.page.route("**/api/figures/stability-map/stand-in?*", figure)
     tab.page.click("#map-compute")
     tab.page.wait_for_function(
         "document.getElementById('stability-map').data?.length >= 3", timeout=20_000
@@ -427,7 +426,7 @@ def test_sessions_end_cleanly_when_tabs_close(browser, base_url):
 
 
 def _wait_idle(base_url: str) -> dict:
-    for _ in range(300):  # a closed tab's session lives on for its grace time (10 s)
+    for _ in range(300):  # a closed tab's session lives on for its grace time (5 s)
         status = _status(base_url)
         if status["sessions"] == status["viser_clients"] == status["relays"] == 0:
             return status
