@@ -30,7 +30,8 @@ def anyio_backend():
 @pytest.fixture(scope="module")
 async def client():
     app = create_app()
-    async with LifespanManager(app, startup_timeout=60, shutdown_timeout=60):
+    # generous: on 2 shared cores at load average 30 the scene server took over 60 s to stop
+    async with LifespanManager(app, startup_timeout=180, shutdown_timeout=180):
         transport = httpx.ASGITransport(app)
         async with httpx.AsyncClient(transport=transport, base_url="http://test", timeout=120) as c:
             yield c
