@@ -8,6 +8,7 @@ Public API::
 
 from .basin import Basin, basin_of_attraction
 from .convergence import GaitConvergence, gait_of
+from .gait_list import Gaits
 from .gaits import PeriodicGait, find_gaits
 from .params import PARAM_RANGES, WalkerParams
 from .return_map import StepResult, return_map
@@ -53,6 +54,7 @@ __all__ = [
     "Basin",
     "CLASSIFICATIONS",
     "GaitConvergence",
+    "Gaits",
     "MapCancelled",
     "PeriodicGait",
     "StabilityMap",

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import _display
 from . import _gait_kernels as gk
 from .gaits import PeriodicGait
 from .params import WalkerParams, check_finite
@@ -80,6 +81,12 @@ class Basin:
         fig.tight_layout()
         fig.savefig(path)
         plt.close(fig)
+
+    def __repr__(self) -> str:  # Jupyter: walker_core._display
+        return _display.text_basin(self)
+
+    def _repr_html_(self) -> str:
+        return _display.html_basin(self)
 
 
 def basin_of_attraction(

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import _display
 from .gaits import PeriodicGait, find_gaits
 from .trajectory import Trajectory
 
@@ -40,6 +41,12 @@ class GaitConvergence:
             "converged_after_steps": self.converged_after_steps,
             "tolerance": self.tolerance,
         }
+
+    def __repr__(self) -> str:  # Jupyter: walker_core._display
+        return _display.text_convergence(self)
+
+    def _repr_html_(self) -> str:
+        return _display.html_convergence(self)
 
 
 def gait_of(

@@ -14,8 +14,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import _display
 from . import _gait_kernels as gk
 from ._engine import SECTION_APEX
+from .gait_list import Gaits
 from .params import WalkerParams
 from .simulate import simulate
 from .start import StartState
@@ -107,6 +109,12 @@ class PeriodicGait:
         if include_trajectory:
             out["trajectory"] = self.trajectory.to_dict()
         return out
+
+    def __repr__(self) -> str:  # Jupyter: walker_core._display
+        return _display.text_gait(self)
+
+    def _repr_html_(self) -> str:
+        return _display.html_gait(self)
 
 
 def eigenvalues_of(jac: np.ndarray) -> tuple[complex, complex]:
@@ -241,8 +249,9 @@ def _gait_from_row(params: WalkerParams, row: GaitRow) -> PeriodicGait:
     )  # fmt: skip
 
 
-def find_gaits(params: WalkerParams) -> list[PeriodicGait]:
-    """Every period-1 walking gait the search finds at `params`, most stable first.
+def find_gaits(params: WalkerParams) -> Gaits:
+    """Every period-1 walking gait the search finds at `params`, most stable first, as `Gaits`
+    (a list of PeriodicGait that also knows `params` and shows itself as a table).
 
     See the README ("Gait analysis and stability maps") for the search region and what it can
     miss. An empty list means no periodic walking gait was found.
@@ -251,4 +260,4 @@ def find_gaits(params: WalkerParams) -> list[PeriodicGait]:
         raise ValueError(f"params must be a WalkerParams, got {type(params).__name__}")
     rows, _ = gait_rows(params)
     rows.sort(key=lambda r: (r.spectral_radius, r.y, r.dy))
-    return [_gait_from_row(params, r) for r in rows]
+    return Gaits((_gait_from_row(params, r) for r in rows), params)

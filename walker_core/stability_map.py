@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from . import _display, _tables
 from ._export import save_by_extension
 from .gaits import gait_rows
 from .params import WalkerParams, check_finite
@@ -150,6 +151,21 @@ class StabilityMap:
     def save(self, path: str | Path) -> None:
         """Write .json, .csv or .npz by the file extension."""
         save_by_extension(self, path)
+
+    # ----- Jupyter: displays (walker_core._display) and tables (walker_core._tables) -----
+    def __repr__(self) -> str:
+        return _display.text_map(self, CLASSIFICATIONS, UNITS)
+
+    def _repr_html_(self) -> str:
+        return _display.html_map(self, CLASSIFICATIONS, UNITS)
+
+    def to_pandas(self):
+        """pandas DataFrame, one row per cell, indexed by (x, y) with units."""
+        return _tables.map_frame(self, CLASSIFICATIONS)
+
+    def to_xarray(self):
+        """xarray Dataset on dims (y_name, x_name), e.g. (stiffness, touchdown_angle)."""
+        return _tables.map_dataset(self, CLASSIFICATIONS)
 
 
 def _cell_text(v: float) -> str:

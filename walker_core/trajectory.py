@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import _display, _tables
 from ._export import save_by_extension
 from .params import WalkerParams
 from .start import StartState
@@ -215,3 +216,18 @@ class Trajectory:
     def save(self, path: str | Path) -> None:
         """Write CSV, JSON or npz, chosen by the file extension."""
         save_by_extension(self, path)
+
+    # ----- Jupyter: displays (walker_core._display) and tables (walker_core._tables) -----
+    def __repr__(self) -> str:
+        return _display.text_trajectory(self)
+
+    def _repr_html_(self) -> str:
+        return _display.html_trajectory(self)
+
+    def to_pandas(self):
+        """pandas DataFrame, one row per sample, columns with units (x_m, dx_m_per_s, ...)."""
+        return _tables.trajectory_frame(self, PHASE_NAMES)
+
+    def events_to_pandas(self):
+        """pandas DataFrame, one row per touchdown / take-off."""
+        return _tables.events_frame(self)
