@@ -11,7 +11,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = ("walker_core", "server")
 ROOMS = ("server.api", "server.dashboard", "server.report", "server.cli", "server.figures",
-         "server.app", "walker_core")  # fmt: skip
+         "server.app", "server.notebook", "walker_core")  # fmt: skip
 
 #: room -> the rooms it may import from (besides itself)
 ALLOWED: dict[str, set[str]] = {
@@ -22,6 +22,9 @@ ALLOWED: dict[str, set[str]] = {
     "server.dashboard": {"walker_core", "server.figures", "server.api"},
     "server.app": {"walker_core", "server.api", "server.dashboard"},
     "server.cli": {"walker_core", "server.api", "server.app", "server.figures", "server.report"},
+    # Jupyter helpers: wraps the figures as plotly Figures and shows the dashboard's 3D export
+    # inline (the dashboard's own function, not a copy); nothing imports server.notebook
+    "server.notebook": {"walker_core", "server.figures", "server.dashboard"},
 }
 #: what the dashboard may use of the API: its request models and its JSON encoding, no routes
 DASHBOARD_USES_OF_API = {"server.api.schemas", "server.api.encoding"}
