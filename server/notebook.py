@@ -15,6 +15,7 @@ inside the notebook's output, nothing is fetched. Needs the `server` extra (plot
 
 from __future__ import annotations
 
+import contextlib
 import html
 from typing import Any
 
@@ -67,8 +68,19 @@ def animation_html(traj) -> str:
     (`server.dashboard.sessions._export_html`), with the same limits."""
     from .dashboard import sessions
 
-    with sessions._EXPORT_LOCK:
+    with sessions._EXPORT_LOCK, _quiet_in_ipython():
         return sessions._export_html(traj)
+
+
+def _quiet_in_ipython():
+    """In a Jupyter kernel, keep what the export prints (viser's start-up banner, which rich
+    sends as display data there, past the export's stdout redirect) out of the cell's output."""
+    try:
+        from IPython import get_ipython
+        from IPython.utils.capture import capture_output
+    except ImportError:
+        return contextlib.nullcontext()
+    return capture_output() if get_ipython() is not None else contextlib.nullcontext()
 
 
 def show_3d(traj, height: int = VIEWER_HEIGHT) -> Any:
