@@ -5,14 +5,15 @@ Each notebook runs with nbclient in a fresh kernel started from a kernelspec tha
 `sys.executable` (JUPYTER_PATH first, so a user's own "python3" kernelspec cannot take over),
 in a temporary working directory. A first cell, added in memory only, checks the kernel's
 `sys.prefix` and makes every socket connection outside the loopback interface fail, so a
-notebook that reached the network fails here. Run times are written to
-test-output/notebook-times.json.
+notebook that reached the network fails here. Run times (wall and CPU seconds of the kernel
+and its worker processes) are written to test-output/notebook-times.json.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import resource
 import sys
 import time
 from pathlib import Path
@@ -81,10 +82,18 @@ def _kernelspec(tmp: Path) -> Path:
     return tmp / "jupyter"
 
 
-def _record(name: str, seconds: float) -> None:
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def _record(name: str, seconds: float, cpu: float) -> None:
+    """Wall time, the CPU time of the kernel and its workers (independent of the load), and the
+    1-minute load average at the end."""
     TIMES.parent.mkdir(exist_ok=True)
     times = json.loads(TIMES.read_text()) if TIMES.exists() else {}
-    times[name] = {"seconds": round(seconds, 1), "load": round(os.getloadavg()[0], 1)}
+    times[name] = {"seconds": round(seconds, 1), "cpu_seconds": round(cpu, 1),
+                   "load": round(os.getloadavg()[0], 1)}  # fmt: skip
     TIMES.write_text(json.dumps(times, indent=1, sort_keys=True))
 
 
@@ -103,10 +112,9 @@ def test_runs_top_to_bottom(path, tmp_path, monkeypatch):
         kernel_name="python3",
         resources={"metadata": {"path": str(work)}},
     )
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), _children_cpu()
     client.execute()  # raises CellExecutionError with the failing cell and its traceback
-    seconds = time.perf_counter() - start
-    _record(path.name, seconds)
+    _record(path.name, time.perf_counter() - start, _children_cpu() - cpu)
     errors = [
         out
         for cell in nb.cells
