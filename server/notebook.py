@@ -1,16 +1,18 @@
 """The walker in Jupyter: the assignment's figures as `plotly.graph_objects.Figure` objects, and
 the run's 3D animation inline.
 
-    from server.notebook import figures, show_3d
+    from server.notebook import figures, report_figures, show_3d
     figs = figures(traj, find_gaits(traj.params))   # {"fig3": Figure, ..., "fig9": Figure}
     figs["fig7"]                                     # shows the phase plot in the notebook
+    report_figures(params)                           # the figures exactly as `walker report`
     show_3d(traj)                                    # the 3D walker, played inline
 
 The figures are drawn by `server.figures` (the same code as the dashboard's panels and the
-report), only wrapped as plotly Figures here; the 3D view is the dashboard's animation export
-(`server.dashboard.sessions._export_html`, with its limits), shown in an iframe: everything is
-inside the notebook's output, nothing is fetched. Needs the `server` extra (plotly, viser);
-`walker_core` itself never imports this module or plotly.
+report; `report_figures` by the report's own `build_report`) and only wrapped as plotly Figures
+here; the 3D view is the dashboard's animation export (`server.dashboard.sessions._export_html`,
+with its limits), shown in an iframe: everything is inside the notebook's output, nothing is
+fetched. Needs the `server` extra (plotly, viser); `walker_core` never imports this module or
+plotly.
 """
 
 from __future__ import annotations
@@ -55,6 +57,21 @@ def figures(traj, gaits=None, convergence=None, *, max_points: int | None = None
     dicts = _figures.build_figures(traj, gaits=gaits, convergence=convergence,
                                    max_points=max_points)  # fmt: skip
     return {key: as_plotly(fig, HEIGHTS.get(key, DEFAULT_HEIGHT)) for key, fig in dicts.items()}
+
+
+def report_figures(params=None, duration: float = 100.0, map_size: int = 0) -> dict:
+    """The figures of `walker report` as plotly Figures: Figures 3-9 of a `duration` s run, with
+    Figures 3, 5 and 6 over its first 10 s as in the assignment, and "map" (a map_size x
+    map_size stability map around the parameters) when map_size > 0. params: a WalkerParams
+    (default: the assignment's). Built by `server.report.build_report`, the report's own code."""
+    from walker_core import WalkerParams
+
+    from .report import build_report
+
+    params = WalkerParams() if params is None else params
+    report = build_report(params, duration=duration, map_size=map_size)
+    return {key: as_plotly(fig, HEIGHTS.get(key, DEFAULT_HEIGHT))
+            for key, fig in report.figures.items()}  # fmt: skip
 
 
 def stability_map_figure(stability_map, marker=None) -> Any:

@@ -59,7 +59,7 @@ def fits_one_screen(text: str) -> None:
 
 def cells(html_text: str) -> list[str]:
     """The text of every table cell (th and td), unescaped."""
-    return [html.unescape(c) for c in re.findall(r"<t[hd]>(.*?)</t[hd]>", html_text)]
+    return [html.unescape(c) for c in re.findall(r"<t[hd][^>]*>(.*?)</t[hd]>", html_text)]
 
 
 # ----- displays --------------------------------------------------------------------------------
@@ -288,6 +288,23 @@ def test_figures_are_plotly_figures_of_the_shared_dicts(run, gaits):
     assert sum(n.startswith("VLO of gait") for n in names) == len(gaits)
     plain = notebook.figures(run)  # no gaits: Figure 7 shows the run's last step
     assert "last step of the run" in [t.name for t in plain["fig7"].data]
+
+
+def test_report_figures_are_the_reports():
+    import plotly.graph_objects as go
+
+    from server import notebook
+
+    figs = notebook.report_figures(P, duration=20.0, map_size=3)
+    assert list(figs) == [f"fig{k}" for k in range(3, 10)] + ["map"]
+    assert all(isinstance(f, go.Figure) for f in figs.values())
+    # as in the assignment and the report: Figures 3, 5 and 6 over the first 10 s, 4 over all
+    assert max(figs["fig3"].data[-1].x) == pytest.approx(10.0)
+    assert max(figs["fig5"].data[0].x) == pytest.approx(10.0)
+    assert max(figs["fig4"].data[0].x) == pytest.approx(20.0)
+    assert figs["map"].data[-1].name == "current parameters"
+    with pytest.raises(ValueError, match="map_size"):
+        notebook.report_figures(P, map_size=1)
 
 
 def test_stability_map_figure(small_map):

@@ -22,9 +22,9 @@ ALLOWED: dict[str, set[str]] = {
     "server.dashboard": {"walker_core", "server.figures", "server.api"},
     "server.app": {"walker_core", "server.api", "server.dashboard"},
     "server.cli": {"walker_core", "server.api", "server.app", "server.figures", "server.report"},
-    # Jupyter helpers: wraps the figures as plotly Figures and shows the dashboard's 3D export
-    # inline (the dashboard's own function, not a copy); nothing imports server.notebook
-    "server.notebook": {"walker_core", "server.figures", "server.dashboard"},
+    # Jupyter helpers: wraps the figures (and the report's set) as plotly Figures and shows the
+    # dashboard's 3D export inline (their own functions, not copies); nothing imports it
+    "server.notebook": {"walker_core", "server.figures", "server.dashboard", "server.report"},
 }
 #: what the dashboard may use of the API: its request models and its JSON encoding, no routes
 DASHBOARD_USES_OF_API = {"server.api.schemas", "server.api.encoding"}

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import json
 import os
-import resource
 import sys
 import time
 from pathlib import Path
@@ -82,9 +81,13 @@ def _kernelspec(tmp: Path) -> Path:
     return tmp / "jupyter"
 
 
-def _children_cpu() -> float:
-    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return usage.ru_utime + usage.ru_stime
+#: added after the last cell: the CPU seconds of the kernel and of its reaped children (process
+#: pools, Dask workers), printed for the record
+CPU_CELL = """
+import resource as _resource
+print(sum(u.ru_utime + u.ru_stime for u in (_resource.getrusage(_resource.RUSAGE_SELF),
+                                            _resource.getrusage(_resource.RUSAGE_CHILDREN))))
+"""
 
 
 def _record(name: str, seconds: float, cpu: float) -> None:
@@ -106,15 +109,16 @@ def test_runs_top_to_bottom(path, tmp_path, monkeypatch):
     work.mkdir()
     nb = nbformat.read(path, as_version=4)
     nb.cells.insert(0, nbformat.v4.new_code_cell(GUARD))
+    nb.cells.append(nbformat.v4.new_code_cell(CPU_CELL))
     client = nbclient.NotebookClient(
         nb,
         timeout=CELL_TIMEOUT,
         kernel_name="python3",
         resources={"metadata": {"path": str(work)}},
     )
-    start, cpu = time.perf_counter(), _children_cpu()
+    start = time.perf_counter()
     client.execute()  # raises CellExecutionError with the failing cell and its traceback
-    _record(path.name, time.perf_counter() - start, _children_cpu() - cpu)
+    _record(path.name, time.perf_counter() - start, float(nb.cells[-1].outputs[0]["text"]))
     errors = [
         out
         for cell in nb.cells

@@ -103,11 +103,12 @@ def table(rows: Iterable[Sequence[Any]], header: Sequence[str] | None = None,
     if caption:
         out.append(f"<caption>{escape(caption)}</caption>")
     if header:
-        out.append("<tr>" + "".join(f"<th>{escape(str(h))}</th>" for h in header) + "</tr>")
+        out.append("<tr>" + "".join(f'<th style="text-align:left">{escape(str(h))}</th>'
+                                    for h in header) + "</tr>")  # fmt: skip
     for row in rows:
         cells = [escape(str(c)) for c in row]
         if header is None and len(cells) == 2:
-            out.append(f"<tr><th>{cells[0]}</th><td>{cells[1]}</td></tr>")
+            out.append(f'<tr><th style="text-align:left">{cells[0]}</th><td>{cells[1]}</td></tr>')
         else:
             out.append("<tr>" + "".join(f"<td>{c}</td>" for c in cells) + "</tr>")
     out.append("</table>")
