@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import contextlib
 import html
+import threading
 from typing import Any
 
 from . import figures as _figures
@@ -82,11 +83,12 @@ def stability_map_figure(stability_map, marker=None) -> Any:
 
 def animation_html(traj) -> str:
     """The run's 3D animation as one self-contained HTML document: the dashboard's download
-    (`server.dashboard.sessions._export_html`), with the same limits."""
+    (`server.dashboard.sessions._export_html`), with the same limits (the run's first
+    `MAX_EXPORT_SECONDS` = 60 s, at 30 frames/s)."""
     from .dashboard import sessions
 
-    with sessions._EXPORT_LOCK, _quiet_in_ipython():
-        return sessions._export_html(traj)
+    with _quiet_in_ipython():
+        return sessions._export_html(traj, threading.Event())  # never cancelled here
 
 
 def _quiet_in_ipython():

@@ -38,16 +38,20 @@ def small_map():
 
 
 def synthetic_map() -> wc.StabilityMap:
-    """A 2 x 3 map holding every class, with known counts (2, 1, 2, 1)."""
-    cls = np.array([[0, 0, 1], [2, 2, 3]], dtype=np.int8)
-    rho = np.array([[0.5, 0.9, 1.2], [np.nan, np.nan, np.nan]])
+    """A 2 x 3 map holding every class, with known counts (1, 1, 1, 2, 1)."""
+    cls = np.array([[0, 1, 2], [3, 3, 4]], dtype=np.int8)
+    nan = np.full((2, 3), np.nan)
+    rho = np.array([[0.5, np.nan, 0.9], [1.2, 1.5, np.nan]])
+    rho_running = np.array([[np.nan, 0.7, 0.8], [np.nan, 2.0, np.nan]])
+    count = np.array([[1, 0, 1], [1, 1, 0]], dtype=np.int16)
     return wc.StabilityMap(
         x_name="touchdown_angle", y_name="stiffness", x_values=np.array([66.0, 68.0, 70.0]),
         y_values=np.array([9_000.0, 11_000.0]), fixed_name="energy", fixed_value=816.0,
-        spectral_radius=rho, n_gaits=np.array([[2, 1, 1], [0, 0, 0]], dtype=np.int16),
-        n_stable=np.array([[1, 1, 0], [0, 0, 0]], dtype=np.int16),
-        stable_speed=np.where(cls == 0, 1.1, np.nan), stable_step_duration=np.where(cls == 0, 0.5,
-        np.nan), classification=cls, base_params=P.replace(energy=816.0),
+        spectral_radius=rho, n_gaits=count, n_stable=np.where(rho < 1, 1, 0).astype(np.int16),
+        stable_speed=nan, stable_step_duration=nan, running_spectral_radius=rho_running,
+        n_running=np.isfinite(rho_running).astype(np.int16),
+        n_stable_running=np.where(rho_running < 1, 1, 0).astype(np.int16), running_speed=nan,
+        running_step_duration=nan, classification=cls, base_params=P.replace(energy=816.0),
     )  # fmt: skip
 
 
@@ -142,16 +146,17 @@ def test_map_display_counts_every_class():
     text = repr(m)
     fits_one_screen(text)
     assert "3 x 2 cells" in text
-    assert "stable_walking 2, unstable_walking 1, no_walking 2, running 1" in text
-    assert "smallest spectral radius 0.5 at touchdown_angle = 66 deg, stiffness = 9000 N/m" in text
+    assert "stable_walking 1, stable_running 1, both_stable 1, only_unstable 2, none 1" in text
+    assert "smallest walking spectral radius 0.5 at touchdown_angle = 66 deg, stiffness" in text
+    assert "smallest running spectral radius 0.7 at touchdown_angle = 68 deg" in text
     c = cells(m._repr_html_())
-    for name, n in zip(wc.CLASSIFICATIONS, (2, 1, 2, 1), strict=True):
+    for name, n in zip(wc.CLASSIFICATIONS, (1, 1, 1, 2, 1), strict=True):
         i = c.index(name)
         assert c[i + 1] == str(n)
 
 
 def test_small_real_map_display(small_map):
-    counts = np.bincount(small_map.classification.ravel(), minlength=4)
+    counts = np.bincount(small_map.classification.ravel(), minlength=len(wc.CLASSIFICATIONS))
     text = repr(small_map)
     for name, n in zip(wc.CLASSIFICATIONS, counts, strict=True):
         assert f"{name} {n}" in text
@@ -206,15 +211,16 @@ def test_map_to_pandas_and_xarray():
     m = synthetic_map()
     df = m.to_pandas()
     assert df.index.names == ["touchdown_angle_deg", "stiffness_N_per_m"] and len(df) == 6
-    assert df.loc[(70.0, 9_000.0), "spectral_radius"] == 1.2
-    assert str(df.loc[(70.0, 11_000.0), "classification"]) == "running"
-    assert df["classification"].value_counts()["no_walking"] == 2
+    assert df.loc[(66.0, 11_000.0), "spectral_radius"] == 1.2
+    assert df.loc[(68.0, 9_000.0), "running_spectral_radius"] == 0.7
+    assert str(df.loc[(70.0, 11_000.0), "classification"]) == "none"
+    assert df["classification"].value_counts()["only_unstable"] == 2
     assert df.attrs["fixed_value"] == 816.0
     ds = m.to_xarray()
     assert ds["spectral_radius"].dims == ("stiffness", "touchdown_angle")
-    assert float(ds["spectral_radius"].sel(touchdown_angle=68.0, stiffness=9_000.0)) == 0.9
-    assert str(ds["classification_name"].sel(touchdown_angle=66.0, stiffness=11_000.0).item()) \
-        == "no_walking"  # fmt: skip
+    assert float(ds["spectral_radius"].sel(touchdown_angle=70.0, stiffness=9_000.0)) == 0.9
+    assert str(ds["classification_name"].sel(touchdown_angle=70.0, stiffness=9_000.0).item()) \
+        == "both_stable"  # fmt: skip
     assert ds["stiffness"].attrs["units"] == "N/m" and ds.attrs["fixed_name"] == "energy"
     np.testing.assert_array_equal(ds["n_gaits"].to_numpy(), m.n_gaits)
 
@@ -335,6 +341,6 @@ def test_show_3d_is_the_dashboard_export_inline_and_offline(monkeypatch):
 
     # the dashboard's own export (with its limits), not a copy of it
     monkeypatch.setattr(
-        sessions, "_export_html", lambda traj: f"<p>export of {traj.duration} s</p>"
+        sessions, "_export_html", lambda traj, cancel: f"<p>export of {traj.duration} s</p>"
     )
     assert 'srcdoc="&lt;p&gt;export of 1.0 s&lt;/p&gt;"' in notebook.show_3d(short).data

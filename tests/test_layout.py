@@ -26,8 +26,20 @@ ALLOWED: dict[str, set[str]] = {
     # dashboard's 3D export inline (their own functions, not copies); nothing imports it
     "server.notebook": {"walker_core", "server.figures", "server.dashboard", "server.report"},
 }
-#: what the dashboard may use of the API: its request models and its JSON encoding, no routes
-DASHBOARD_USES_OF_API = {"server.api.schemas", "server.api.encoding"}
+#: what the dashboard may use of the API, never its routes: the request models and JSON encoding,
+#: the server-wide limits, byte accounting (cache.held_bytes), bounded streaming (flow) and
+#: security headers, the same simulate call as POST /api/simulate (one place maps a request to
+#: walker_core), and the app's runtime (to draw the figure of a finished map job by its id)
+DASHBOARD_USES_OF_API = {
+    "server.api.schemas",
+    "server.api.encoding",
+    "server.api.limits",
+    "server.api.cache",
+    "server.api.flow",
+    "server.api.security",
+    "server.api.simulate",
+    "server.api.runtime",
+}
 
 
 def _module_name(path: Path) -> str:
@@ -101,7 +113,7 @@ def test_imports_point_one_way():
     assert not bad, "imports against the layout:\n" + "\n".join(bad)
 
 
-def test_dashboard_uses_only_the_api_schemas_and_encoding():
+def test_dashboard_uses_only_the_apis_shared_pieces():
     used = {
         target
         for path in (ROOT / "server" / "dashboard").rglob("*.py")

@@ -10,8 +10,24 @@ from .basin import Basin, basin_of_attraction
 from .convergence import GaitConvergence, gait_of
 from .gait_list import Gaits
 from .gaits import PeriodicGait, find_gaits
+from .ground import FLAT, FlatGround, Ground, RoughGround, StepGround, ground_from_dict
 from .params import PARAM_RANGES, WalkerParams
 from .return_map import StepResult, return_map
+from .robustness import (
+    LimitResult,
+    PushLimits,
+    RoughGroundSurvival,
+    RunOutcome,
+    SettledGait,
+    max_push,
+    max_step,
+    max_step_down,
+    max_step_up,
+    push_limits,
+    rough_ground_survival,
+)
+from .robustness_map import RobustnessMap, robustness_map
+from .running import RunningStep, running_return_map
 from .simulate import simulate
 from .stability_map import (
     CLASSIFICATIONS,
@@ -57,12 +73,33 @@ __all__ = [
     "Gaits",
     "MapCancelled",
     "PeriodicGait",
+    "RunningStep",
     "StabilityMap",
     "StepResult",
     "basin_of_attraction",
     "find_gaits",
     "gait_of",
     "return_map",
+    "running_return_map",
     "stability_map",
     "stability_map_energy",
+    "FLAT",
+    "FlatGround",
+    "Ground",
+    "RoughGround",
+    "StepGround",
+    "ground_from_dict",
+    "LimitResult",
+    "PushLimits",
+    "RoughGroundSurvival",
+    "RunOutcome",
+    "SettledGait",
+    "max_push",
+    "max_step",
+    "max_step_down",
+    "max_step_up",
+    "push_limits",
+    "rough_ground_survival",
+    "RobustnessMap",
+    "robustness_map",
 ]

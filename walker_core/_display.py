@@ -57,7 +57,7 @@ def coord(value: Any, unit: str = "", sign: bool = False) -> str:
 
 
 def eigenvalues(values: Sequence[complex], digits: int = 6) -> str:
-    """ "a +- bi" for a complex-conjugate pair, "a, b" for two real multipliers."""
+    """As text: "a +- bi" for a complex-conjugate pair, "a, b" for two real multipliers."""
     values = [complex(v) for v in values]
     pair = len(values) == 2 and values[0].imag != 0.0
     if pair and abs(values[0] - values[1].conjugate()) < 1e-12:
@@ -70,7 +70,7 @@ def eigenvalues(values: Sequence[complex], digits: int = 6) -> str:
 
 
 def params_line(p: Any) -> str:
-    """ "alpha 68 deg, k 10000 N/m, E 810 J" (mass, leg length and gravity when not 80, 1, 9.81)."""
+    """As text: "alpha 68 deg, k 10000 N/m, E 810 J" (m, l0, g when not 80, 1, 9.81)."""
     text = (
         f"alpha {num(p.touchdown_angle, 'deg')}, k {num(p.stiffness, 'N/m')}, "
         f"E {num(p.energy, 'J')}"
@@ -188,17 +188,24 @@ def html_trajectory(traj: Any) -> str:
 
 
 def _gait_kind(g: Any) -> str:
-    """ "stable asymmetric walking" (the gait's `kind` when it has one, else walking)."""
+    """In words: "stable asymmetric walking" (the `kind` when the gait has one, else walking)."""
     kind = getattr(g, "kind", None) or "walking"
     shape = "symmetric" if getattr(g, "symmetric", False) else "asymmetric"
     return f"{'stable' if g.stable else 'unstable'} {shape} {kind}"
 
 
+def _section(g: Any) -> str:
+    """Where the gait's state is taken: VLO (walking) or the flight apex (running)."""
+    return "apex" if getattr(g, "kind", "walking") == "running" else "VLO"
+
+
 def _gait_line(g: Any) -> str:
+    where = (f"VLO y = {coord(g.y, 'm')}, dy = {coord(g.dy, 'm/s', sign=True)}"
+             if _section(g) == "VLO" else f"apex y = {coord(g.y, 'm')}")  # fmt: skip
     return (
-        f"{_gait_kind(g)}, rho = {num(g.spectral_radius)}: VLO y = {coord(g.y, 'm')}, "
-        f"dy = {coord(g.dy, 'm/s', sign=True)}; step {num(g.step_duration, 's')}, "
-        f"{num(g.step_length, 'm')}; multipliers {eigenvalues(g.eigenvalues)}"
+        f"{_gait_kind(g)}, rho = {num(g.spectral_radius)}: {where}; step "
+        f"{num(g.step_duration, 's')}, {num(g.step_length, 'm')}; multipliers "
+        f"{eigenvalues(g.eigenvalues)}"
     )
 
 
@@ -210,14 +217,17 @@ def text_gait(g: Any) -> str:
 
 
 def html_gait(g: Any) -> str:
+    at = _section(g)
     vlo = [
-        ("y at VLO", coord(g.y, "m")),
-        ("dy at VLO", coord(g.dy, "m/s", sign=True)),
-        ("dx at VLO", coord(g.dx, "m/s")),
+        (f"y at {at}", coord(g.y, "m")),
+        (f"dy at {at}", coord(g.dy, "m/s", sign=True)),
+        (f"dx at {at}", coord(g.dx, "m/s")),
         ("step duration", num(g.step_duration, "s")),
         ("step length", num(g.step_length, "m")),
         ("mean speed", num(g.mean_speed, "m/s")),
         ("double support", num(g.double_support_fraction, "", 4)),
+        ("duty factor", num(getattr(g, "duty_factor", None), "", 4)),
+        ("flight", num(getattr(g, "flight_fraction", None), "", 4)),
         ("peak vertical force", num(g.peak_vertical_force, "body weights", 4)),
     ]
     stability = [
@@ -256,12 +266,13 @@ def text_gaits(gaits: Sequence[Any], params: Any) -> str:
 
 
 def html_gaits(gaits: Sequence[Any], params: Any) -> str:
-    header = ["gait", "kind", "y at VLO (m)", "dy at VLO (m/s)", "step (s)", "step (m)",
+    header = ["gait", "kind", "section", "y (m)", "dy (m/s)", "step (s)", "step (m)",
               "speed (m/s)", "multipliers", "spectral radius"]  # fmt: skip
     rows = [
         [
             k + 1,
             _gait_kind(g),
+            _section(g),
             coord(g.y),
             coord(g.dy, sign=True),
             num(g.step_duration),
@@ -316,8 +327,8 @@ def html_convergence(c: Any) -> str:
     if c.gait is not None:
         g = c.gait
         rows = [
-            ("y at VLO", coord(g.y, "m")),
-            ("dy at VLO", coord(g.dy, "m/s", sign=True)),
+            (f"y at {_section(g)}", coord(g.y, "m")),
+            (f"dy at {_section(g)}", coord(g.dy, "m/s", sign=True)),
             ("multipliers", eigenvalues(g.eigenvalues)),
             ("spectral radius", num(g.spectral_radius)),
         ]
@@ -400,16 +411,31 @@ def _map_axes(m: Any, units: dict[str, str]) -> str:
     )
 
 
-def _map_best(m: Any, units: dict[str, str]) -> str:
-    rho = np.asarray(m.spectral_radius, dtype=float)
+def _map_best(m: Any, units: dict[str, str], field: str = "spectral_radius",
+              kind: str = "walking") -> str:  # fmt: skip
+    """Where the smallest spectral radius of `field` (walking or running gaits) is."""
+    if getattr(m, field, None) is None:
+        return ""
+    rho = np.asarray(getattr(m, field), dtype=float)
     if not np.isfinite(rho).any():
-        return "no periodic walking gait in any cell"
+        return f"no periodic {kind} gait in any cell"
     i, j = np.unravel_index(int(np.nanargmin(rho)), rho.shape)
     return (
-        f"smallest spectral radius {num(rho[i, j], '', 4)} at {m.x_name} = "
+        f"smallest {kind} spectral radius {num(rho[i, j], '', 4)} at {m.x_name} = "
         f"{num(m.x_values[j], units.get(m.x_name, ''))}, {m.y_name} = "
         f"{num(m.y_values[i], units.get(m.y_name, ''))}"
     )
+
+
+def _map_bests(m: Any, units: dict[str, str]) -> list[str]:
+    """The best cell of each kind the map searched ("both", "walking" or "running")."""
+    searched = getattr(m, "gaits", "walking")
+    out = []
+    if searched in ("both", "walking"):
+        out.append(_map_best(m, units))
+    if searched in ("both", "running"):
+        out.append(_map_best(m, units, "running_spectral_radius", "running"))
+    return [b for b in out if b]
 
 
 def text_map(m: Any, names: Sequence[str], units: dict[str, str]) -> str:
@@ -418,7 +444,7 @@ def text_map(m: Any, names: Sequence[str], units: dict[str, str]) -> str:
         f"StabilityMap: {_map_axes(m, units)}; {m.fixed_name} = "
         f"{num(m.fixed_value, units.get(m.fixed_name, ''))}",
         f"  cells: {counts}",
-        f"  {_map_best(m, units)}",
+        *(f"  {best}" for best in _map_bests(m, units)),
     )
 
 
@@ -430,13 +456,14 @@ def html_map(m: Any, names: Sequence[str], units: dict[str, str]) -> str:
         (m.x_name, _span(m.x_values, units.get(m.x_name, ""))),
         (m.y_name, _span(m.y_values, units.get(m.y_name, ""))),
         (m.fixed_name + " (fixed)", num(m.fixed_value, units.get(m.fixed_name, ""))),
+        ("gaits searched", str(getattr(m, "gaits", "walking"))),
         ("cells", num(nx * ny)),
     ]
     rows = [(name, n, f"{100 * n / total:.1f} %") for name, n in counts]
     return block(
         "StabilityMap",
         f"{nx} x {ny} at {m.fixed_name} = {num(m.fixed_value, units.get(m.fixed_name, ''))}; "
-        f"{_map_best(m, units)}",
+        + "; ".join(_map_bests(m, units)),
         table(size, caption="grid"),
         table(rows, header=["class", "cells", "share"], caption="cells by class"),
     )

@@ -10,6 +10,7 @@ so `df.dx_m_per_s` works; the run's parameters, status and gait are in `df.attrs
 from __future__ import annotations
 
 import importlib
+import math
 from dataclasses import asdict
 from typing import Any
 
@@ -87,14 +88,16 @@ GAIT_COLUMNS = (
     ("step_length", "step_length_m"), ("mean_speed", "mean_speed_m_per_s"),
     ("double_support_fraction", "double_support_fraction"),
     ("peak_vertical_force", "peak_vertical_force_body_weights"),
+    ("duty_factor", "duty_factor"), ("flight_fraction", "flight_fraction"),
     ("spectral_radius", "spectral_radius"), ("stable", "stable"), ("symmetric", "symmetric"),
     ("residual", "residual"),
 )  # fmt: skip
 
 
 def gaits_frame(gaits: Any):
-    """One row per gait (index `gait` = 1, 2, ...): the VLO state, the step, both multipliers
-    (complex columns `multiplier_1`, `multiplier_2`), spectral radius, stable, symmetric;
+    """One row per gait (index `gait` = 1, 2, ...): the section state (VLO for walking, flight
+    apex for running), the step, the multipliers (complex columns `multiplier_1`, `multiplier_2`;
+    NaN for the second of a running gait, whose map is 1-D), spectral radius, stable, symmetric;
     `kind` too when the gaits have one."""
     pd = require("pandas", "Gaits.to_pandas")
     rows = []
@@ -102,8 +105,10 @@ def gaits_frame(gaits: Any):
         row = {}
         if hasattr(g, "kind"):
             row["kind"] = g.kind
-        row.update({col: getattr(g, name) for name, col in GAIT_COLUMNS})
-        row["multiplier_1"], row["multiplier_2"] = (complex(e) for e in g.eigenvalues)
+        row.update({col: getattr(g, name, math.nan) for name, col in GAIT_COLUMNS})
+        multipliers = [complex(e) for e in g.eigenvalues]  # two walking, one running
+        multipliers += [complex(math.nan, math.nan)] * (2 - len(multipliers))
+        row["multiplier_1"], row["multiplier_2"] = multipliers[:2]
         rows.append(row)
     columns = [col for _, col in GAIT_COLUMNS] + ["multiplier_1", "multiplier_2"]
     if rows and "kind" in rows[0]:
@@ -137,6 +142,11 @@ MAP_VARIABLES = (
     ("n_stable", "number of stable gaits", ""),
     ("stable_speed", "mean speed of the most stable stable gait", "m/s"),
     ("stable_step_duration", "step duration of the most stable stable gait", "s"),
+    ("running_spectral_radius", "smallest spectral radius of the cell's running gaits", ""),
+    ("n_running", "number of periodic running gaits", ""),
+    ("n_stable_running", "number of stable running gaits", ""),
+    ("running_speed", "mean speed of the most stable running gait when stable", "m/s"),
+    ("running_step_duration", "step duration of the most stable running gait when stable", "s"),
     ("classification", "index into classifications", ""),
 )
 

@@ -17,7 +17,14 @@ from pathlib import Path
 
 import numpy as np
 
-from walker_core import CLASSIFICATIONS, MapCancelled, stability_map, stability_map_energy
+from walker_core import (
+    CLASSIFICATIONS,
+    MapCancelled,
+    RobustnessMap,
+    robustness_map,
+    stability_map,
+    stability_map_energy,
+)
 
 from ._common import CommandError, add_param_arguments, params_from
 
@@ -28,10 +35,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "map",
         help="stability map of the periodic gaits over (touchdown angle, stiffness or energy)",
-        description="Find the periodic walking gaits in every cell of a grid and map the "
-        "smallest spectral radius. Ranges are START:STOP:COUNT (inclusive) or comma lists.",
+        description="Find the periodic walking and running gaits in every cell of a grid and map "
+        "where each kind is stable, with the smallest spectral radius of each kind. Ranges are "
+        "START:STOP:COUNT (inclusive) or comma lists.",
     )
     add_param_arguments(p)
+    p.add_argument(
+        "--kind", choices=("both", "walking", "running"), default="both",
+        help="which gaits to search in each cell (default: both)",
+    )  # fmt: skip
     p.add_argument("--angles", default="60:80:41", metavar="RANGE",
                    help="touchdown angles, deg (60:80:41)")  # fmt: skip
     p.add_argument("--stiffnesses", default=None, metavar="RANGE",
@@ -45,6 +57,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, required=True, metavar="PATH",
                    help="output file: " + ", ".join(FORMATS))  # fmt: skip
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--robustness", action="store_true",
+                   help="map instead the largest step down (m) the most stable gait survives "
+                   "(60 s of walking; NaN without a stable gait), over --angles x --stiffnesses "
+                   "at --energy")  # fmt: skip
     p.set_defaults(run=run)
 
 
@@ -111,17 +127,24 @@ def run(args: argparse.Namespace) -> int:
     if in_main:
         signal.signal(signal.SIGINT, lambda *_: cancel.set())
     try:
-        if args.energies is not None:
+        if args.robustness:
+            if args.energies is not None:
+                raise CommandError("--robustness: maps (angle, stiffness) at --energy; "
+                                   "--energies is not supported")  # fmt: skip
+            stiffnesses = parse_range("--stiffnesses", args.stiffnesses or "5000:30000:41")
+            result = robustness_map(base.energy, angles, stiffnesses, base_params=base,
+                                    workers=args.workers, progress=bar, cancel=cancel)  # fmt: skip
+        elif args.energies is not None:
             stiffness = base.stiffness if args.fixed_stiffness is None else args.fixed_stiffness
             result = stability_map_energy(
                 stiffness, angles, parse_range("--energies", args.energies), base_params=base,
-                workers=args.workers, progress=bar, cancel=cancel,
+                workers=args.workers, progress=bar, cancel=cancel, gaits=args.kind,
             )  # fmt: skip
         else:
             stiffnesses = parse_range("--stiffnesses", args.stiffnesses or "5000:30000:41")
             result = stability_map(
                 base.energy, angles, stiffnesses, base_params=base, workers=args.workers,
-                progress=bar, cancel=cancel,
+                progress=bar, cancel=cancel, gaits=args.kind,
             )  # fmt: skip
     except MapCancelled:
         bar.close()
@@ -135,6 +158,13 @@ def run(args: argparse.Namespace) -> int:
         write(result, args.out)
     except OSError as exc:
         raise CommandError(f"--out: cannot write {args.out}: {exc.strerror}") from exc
+    if isinstance(result, RobustnessMap):
+        h = result.max_step_down
+        ok = np.isfinite(h)
+        best = f", largest {1000 * np.nanmax(h):.2f} mm" if ok.any() else ""
+        print(f"{result.shape[0]} x {result.shape[1]} cells: {int(ok.sum())} with a stable gait"
+              f"{best}; wrote {args.out}")  # fmt: skip
+        return 0
     counts = np.bincount(result.classification.ravel(), minlength=len(CLASSIFICATIONS))
     summary = ", ".join(f"{name} {n}" for name, n in zip(CLASSIFICATIONS, counts, strict=True))
     print(f"{result.shape[0]} x {result.shape[1]} cells: {summary}; wrote {args.out}")
@@ -145,17 +175,22 @@ def write(result, path: Path) -> None:
     suffix = path.suffix.lower()
     if suffix == ".html":
         write_html(result, path)
+    elif suffix == ".png" and isinstance(result, RobustnessMap):
+        write_robustness_png(result, path)
     elif suffix == ".png":
         write_png(result, path)
     else:
         result.save(path)
 
 
+_KIND_WORDS = {"both": "walking and running", "walking": "walking", "running": "running"}
+
+
 def _title(result) -> str:
     unit = {"energy": "J", "stiffness": "N/m", "touchdown_angle": "deg"}[result.fixed_name]
     return (
-        f"Smallest spectral radius of the periodic walking gaits at {result.fixed_name} = "
-        f"{result.fixed_value:g} {unit} (stable cells: radius < 1)"
+        f"Periodic {_KIND_WORDS[result.gaits]} gaits at {result.fixed_name} = "
+        f"{result.fixed_value:g} {unit}: smallest spectral radius (stable: radius < 1)"
     )
 
 
@@ -163,54 +198,98 @@ def write_html(result, path: Path) -> None:
     """Self-contained Plotly HTML (plotly.js inlined, no network needed)."""
     import plotly.graph_objects as go
 
-    from ..figures import stability_map_figure
+    from ..figures import robustness_map_figure, stability_map_figure
 
-    fig = go.Figure(stability_map_figure(result))
-    fig.update_layout(title={"text": _title(result)}, width=900, height=650)
+    if isinstance(result, RobustnessMap):
+        fig = go.Figure(robustness_map_figure(result))
+        fig.update_layout(width=900, height=650)
+    else:
+        fig = go.Figure(stability_map_figure(result))
+        fig.update_layout(title={"text": _title(result)}, width=900, height=650)
     fig.write_html(str(path), include_plotlyjs=True, full_html=True)
 
 
-def write_png(result, path: Path) -> None:
-    """Heat map of the spectral radius (clipped at 2), stable cells dotted, the radius = 1
-    contour, cells without gaits grey (no walking) or hatched (running)."""
+def write_robustness_png(result: RobustnessMap, path: Path) -> None:
+    """Heat map of the largest survivable step down (mm), the spectral radius's contours over it
+    (0.8, 0.9, 1), cells without a stable gait grey."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    x = result.x_values
+    y = result.y_values * 1e-3
+    fig, ax = plt.subplots(figsize=(7.5, 5.5), dpi=130)
+    ax.set_facecolor("#d9d9d9")
+    mesh = ax.pcolormesh(x, y, result.max_step_down * 1000.0, shading="nearest", cmap="magma")
+    fig.colorbar(mesh, ax=ax, label="largest step down survived (mm)")
+    rho = np.asarray(result.spectral_radius, dtype=float)
+    if np.isfinite(rho).sum() > 3 and len(x) > 1 and len(y) > 1:
+        cs = ax.contour(x, y, np.nan_to_num(rho, nan=3.0), levels=[0.8, 0.9, 1.0],
+                        colors=["#9ecae1", "#4292c6", "#d62728"], linewidths=1.0)  # fmt: skip
+        ax.clabel(cs, fmt="rho %.1f", fontsize=6)
+    ax.set_xlabel("touchdown angle (deg)")
+    ax.set_ylabel("stiffness (kN/m)")
+    ax.set_title(f"Largest step down survived (60 s) by the most stable gait, E = "
+                 f"{result.energy:g} J; grey: no stable gait", fontsize=9)  # fmt: skip
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def write_png(result, path: Path) -> None:
+    """Both kinds of gait: the walking gaits' smallest spectral radius (viridis, clipped at 2),
+    where there is no walking gait the running gaits' (oranges), stable walking cells dotted,
+    stable running cells hatched, the radius = 1 contour of each kind, no gait grey."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Patch
 
     scale = {"stiffness": 1e-3}
     labels = {"touchdown_angle": "touchdown angle (deg)", "stiffness": "stiffness (kN/m)",
               "energy": "energy (J)"}  # fmt: skip
     x = result.x_values * scale.get(result.x_name, 1.0)
     y = result.y_values * scale.get(result.y_name, 1.0)
-    rho = np.asarray(result.spectral_radius, dtype=float)
-    cls = np.asarray(result.classification)
-    fig, ax = plt.subplots(figsize=(7.5, 5.5), dpi=130)
-    ax.set_facecolor("#d9d9d9")  # no walking gait
-    running = np.where(cls == CLASSIFICATIONS.index("running"), 1.0, np.nan)
-    if np.isfinite(running).any():
-        ax.pcolormesh(x, y, running, shading="nearest", cmap="Oranges", vmin=0, vmax=3)
-    mesh = ax.pcolormesh(x, y, np.minimum(rho, 2.0), shading="nearest", cmap="viridis_r",
-                         vmin=0.0, vmax=2.0)  # fmt: skip
-    fig.colorbar(mesh, ax=ax, label="smallest spectral radius (clipped at 2)")
-    if np.isfinite(rho).sum() > 3 and len(x) > 1 and len(y) > 1:
-        ax.contour(x, y, np.nan_to_num(rho, nan=3.0), levels=[1.0], colors="#d62728",
-                   linewidths=1.5)  # fmt: skip
-    sy, sx = np.nonzero(result.n_stable > 0)
-    ax.scatter(x[sx], y[sy], s=max(1.0, 2000.0 / cls.size), c="white", marker=".",
-               linewidths=0, label="stable gait")  # fmt: skip
+    rho_w = np.asarray(result.spectral_radius, dtype=float)
+    rho_r = np.asarray(result.running_spectral_radius, dtype=float)
+    fig, ax = plt.subplots(figsize=(8.5, 5.8), dpi=130)
+    ax.set_facecolor("#d9d9d9")  # no periodic gait
+    run_only = np.where(np.isnan(rho_w), rho_r, np.nan)
+    if np.isfinite(run_only).any():
+        mesh_r = ax.pcolormesh(x, y, np.minimum(run_only, 2.0), shading="nearest",
+                               cmap="Oranges_r", vmin=0.0, vmax=2.0)  # fmt: skip
+        fig.colorbar(mesh_r, ax=ax, pad=0.01, label="running only: smallest spectral radius")
+    if np.isfinite(rho_w).any():
+        mesh = ax.pcolormesh(x, y, np.minimum(rho_w, 2.0), shading="nearest", cmap="viridis_r",
+                             vmin=0.0, vmax=2.0)  # fmt: skip
+        fig.colorbar(mesh, ax=ax, pad=0.01, label="walking: smallest spectral radius")
+    big = len(x) > 1 and len(y) > 1
+    for rho, colour, style in ((rho_w, "#d62728", "solid"), (rho_r, "#1f3fbf", "dashed")):
+        if big and np.isfinite(rho).sum() > 3:
+            ax.contour(x, y, np.nan_to_num(rho, nan=3.0), levels=[1.0], colors=colour,
+                       linewidths=1.3, linestyles=style)  # fmt: skip
+    stable_r = (np.asarray(result.n_stable_running) > 0).astype(float)
+    if big and stable_r.any():
+        ax.contourf(x, y, stable_r, levels=[0.5, 1.5], colors="none", hatches=["////"])
+    elif stable_r.any():
+        sy, sx = np.nonzero(stable_r)
+        ax.scatter(x[sx], y[sy], c="none", edgecolors="k", marker="s", s=30)
+    sy, sx = np.nonzero(np.asarray(result.n_stable) > 0)
+    ax.scatter(x[sx], y[sy], s=max(1.0, 2000.0 / stable_r.size), c="white", marker=".",
+               linewidths=0)  # fmt: skip
     ax.set_xlabel(labels[result.x_name])
     ax.set_ylabel(labels[result.y_name])
     ax.set_title(_title(result), fontsize=9)
-    from matplotlib.patches import Patch
-
     handles = [
-        plt.Line2D([], [], color="white", marker=".", ls="", mec="k", label="stable gait"),
-        plt.Line2D([], [], color="#d62728", label="radius = 1"),
-        Patch(color="#d9d9d9", label="no walking gait"),
-        Patch(color=plt.get_cmap("Oranges")(1 / 3), label="running (no walking step)"),
+        plt.Line2D([], [], color="white", marker=".", ls="", mec="k", label="stable walking"),
+        Patch(facecolor="none", edgecolor="k", hatch="////", label="stable running"),
+        plt.Line2D([], [], color="#d62728", label="walking radius = 1"),
+        plt.Line2D([], [], color="#1f3fbf", ls="--", label="running radius = 1"),
+        Patch(color="#d9d9d9", label="no periodic gait"),
     ]
-    ax.legend(handles=handles, loc="upper right", fontsize=7, framealpha=0.8)
+    ax.legend(handles=handles, loc="upper right", fontsize=7, framealpha=0.85)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)

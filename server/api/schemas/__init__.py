@@ -18,7 +18,8 @@ from .common import (
     StartOut,
 )
 from .gaits import Complex, ConvergenceOut, GaitOut, GaitsRequest, GaitsResponse
-from .maps import GridAxis, MapJob, StabilityMapRequest
+from .ground import FlatGroundIn, GroundIn, RoughGroundIn, StepGroundIn, StepIn
+from .maps import GridAxis, MapJob, StabilityMapRequest, StabilityMapResult
 from .simulate import (
     EnergyOut,
     EventOut,
@@ -44,6 +45,11 @@ __all__ = [
     "GaitsRequest",
     "GaitsResponse",
     "GridAxis",
+    "FlatGroundIn",
+    "GroundIn",
+    "RoughGroundIn",
+    "StepGroundIn",
+    "StepIn",
     "HealthResponse",
     "LegOut",
     "MapJob",
@@ -53,6 +59,7 @@ __all__ = [
     "SimulateRequest",
     "SimulateResponse",
     "StabilityMapRequest",
+    "StabilityMapResult",
     "StartIn",
     "StartOut",
     "sample_count",
