@@ -81,6 +81,12 @@ def stability_map_figure(stability_map, marker=None) -> Any:
     return as_plotly(_figures.stability_map_figure(stability_map, marker=marker), HEIGHTS["map"])
 
 
+def robustness_map_figure(robustness_map, marker=None) -> Any:
+    """The robustness map (largest step down of the most stable gait, mm) as a plotly Figure;
+    marker=(deg, kN/m) is drawn as a star."""
+    return as_plotly(_figures.robustness_map_figure(robustness_map, marker=marker), HEIGHTS["map"])
+
+
 def animation_html(traj) -> str:
     """The run's 3D animation as one self-contained HTML document: the dashboard's download
     (`server.dashboard.sessions._export_html`), with the same limits (the run's first

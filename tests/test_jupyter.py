@@ -344,3 +344,63 @@ def test_show_3d_is_the_dashboard_export_inline_and_offline(monkeypatch):
         sessions, "_export_html", lambda traj, cancel: f"<p>export of {traj.duration} s</p>"
     )
     assert 'srcdoc="&lt;p&gt;export of 1.0 s&lt;/p&gt;"' in notebook.show_3d(short).data
+
+
+# ----- robustness results ---------------------------------------------------------------------
+
+
+def _outcome(size, survived=False, mode="fell", steps=7, end=3.25):
+    return wc.RunOutcome(size=size, survived=survived, status=mode.split("_")[-1], mode=mode,
+                         steps=steps, end_time=end)  # fmt: skip
+
+
+def _limit(kind="step_down", unit="m", limit=0.00575, censored=False):
+    return wc.LimitResult(
+        kind=kind, unit=unit, limit=limit, resolution=1e-4, limit_censored=censored,
+        first_failure=_outcome(0.006), survives_again_at=float("nan"),
+        failure_above_limit=_outcome(0.0058, mode="flight_then_reversed", steps=50, end=23.7),
+        settled=None, scan=(_outcome(0.0, True), _outcome(0.006)), runs=25, survival_time=60.0,
+    )  # fmt: skip
+
+
+def test_robustness_displays():
+    r = _limit()
+    fits_one_screen(repr(r))
+    assert repr(r).startswith("LimitResult step_down: 0.00575 m (resolution 0.0001 m; 25 runs")
+    assert "flight_then_reversed after 50 steps (t = 23.7 s)" in repr(r)
+    got = dict(zip(cells(r._repr_html_())[::2], cells(r._repr_html_())[1::2], strict=False))
+    assert got["limit"] == "0.00575 m" and got["runs"] == "25 of 60 s"
+    assert "at least 0.02 m" in repr(_limit(limit=0.02, censored=True))
+    assert "does not survive" in repr(_limit(limit=float("nan")))
+    pushes = wc.PushLimits(*(_limit(f"push_{d}", "m/s", v) for d, v in
+                             (("forward", 0.049), ("backward", 0.022), ("up", 0.19),
+                              ("down", 0.32))))  # fmt: skip
+    fits_one_screen(repr(pushes))
+    assert "  backward: 0.022 m/s" in repr(pushes)
+    assert cells(pushes._repr_html_())[9:11] == ["up", "0.19 m/s"]
+    survived = np.array([True, False, False, True])
+    rough = wc.RoughGroundSurvival(
+        roughness=0.005, block_width=0.1, survival_time=60.0, seeds=np.arange(4),
+        survived=survived, steps=np.array([120, 4, 10, 118]), end_time=np.array([60, 2, 5, 60.0]),
+        status=("completed", "tripped", "fell", "completed"),
+    )  # fmt: skip
+    fits_one_screen(repr(rough))
+    assert "50 % of 4 rough grounds survived for 60 s (roughness 0.005 m" in repr(rough)
+    assert "status tripped" in cells(rough._repr_html_())
+
+
+def test_robustness_map_display():
+    from walker_core.robustness_map import FAILURE_MODES
+
+    h = np.array([[0.004, np.nan], [0.012, 0.008]])
+    m = wc.RobustnessMap(
+        energy=810.0, x_values=np.array([67.0, 69.0]), y_values=np.array([9_000.0, 11_000.0]),
+        max_step_down=h, spectral_radius=np.array([[0.9, 1.2], [0.85, 0.95]]),
+        failure_mode=np.array([[0, -1], [3, 3]], dtype=np.int8), base_params=P,
+    )  # fmt: skip
+    fits_one_screen(repr(m))
+    assert "3 cells with a stable gait; largest step down 0.012 m at touchdown angle 67 deg, " \
+           "stiffness 11000 N/m" in repr(m)  # fmt: skip
+    assert "how it fails just above the limit: fell 1, flight_then_reversed 2" in repr(m)
+    c = cells(m._repr_html_())
+    assert c[c.index(FAILURE_MODES[3]) + 1] == "2"

@@ -467,3 +467,149 @@ def html_map(m: Any, names: Sequence[str], units: dict[str, str]) -> str:
         table(size, caption="grid"),
         table(rows, header=["class", "cells", "share"], caption="cells by class"),
     )
+
+
+# ----- robustness ------------------------------------------------------------------------------
+
+
+def _outcome(o: Any) -> str:
+    """ "fell after 29 steps (t = 13.7 s) at 0.006 m" for a RunOutcome."""
+    if o is None:
+        return "-"
+    return f"{o.mode} after {o.steps} steps (t = {num(o.end_time, 's', 4)})"
+
+
+def _limit_value(r: Any) -> str:
+    if not math.isfinite(r.limit):
+        return "- (the undisturbed gait does not survive)"
+    return ("at least " if r.limit_censored else "") + num(r.limit, r.unit, 4)
+
+
+def text_limit(r: Any) -> str:
+    above = r.failure_above_limit
+    settled = r.settled
+    return lines(
+        f"LimitResult {r.kind}: {_limit_value(r)} (resolution {num(r.resolution, r.unit, 3)}; "
+        f"{r.runs} runs of {num(r.survival_time, 's')})",
+        f"  just above: {_outcome(above)}" if above is not None else "",
+        f"  survives again at {num(r.survives_again_at, r.unit, 4)}"
+        if math.isfinite(r.survives_again_at) else "",
+        f"  settles on a gait with rho = {num(settled.spectral_radius, '', 4)} after "
+        f"{settled.recovery_steps} steps" if settled is not None else "",
+    )  # fmt: skip
+
+
+def _limit_rows(r: Any) -> list[tuple[str, str]]:
+    settled = r.settled
+    return [
+        ("limit", _limit_value(r)),
+        ("resolution", num(r.resolution, r.unit, 3)),
+        ("just above the limit", _outcome(r.failure_above_limit)),
+        ("first failing scan value", "-" if r.first_failure is None
+         else f"{num(r.first_failure.size, r.unit, 4)}: {_outcome(r.first_failure)}"),
+        ("survives again at", num(r.survives_again_at, r.unit, 4)),
+        ("settled gait: spectral radius", "-" if settled is None
+         else num(settled.spectral_radius, "", 4)),
+        ("settled gait: recovery steps", "-" if settled is None else num(settled.recovery_steps)),
+        ("runs", f"{r.runs} of {num(r.survival_time, 's')}"),
+    ]  # fmt: skip
+
+
+def html_limit(r: Any) -> str:
+    return block("LimitResult", f"{r.kind}: {_limit_value(r)}", table(_limit_rows(r)))
+
+
+PUSHES = ("forward", "backward", "up", "down")
+
+
+def text_pushes(p: Any) -> str:
+    rows = [f"  {name}: {_limit_value(getattr(p, name))}" for name in PUSHES]
+    return lines("PushLimits (the largest push survived, m/s):", *rows)
+
+
+def html_pushes(p: Any) -> str:
+    rows = [
+        (name, _limit_value(getattr(p, name)), _outcome(getattr(p, name).failure_above_limit))
+        for name in PUSHES
+    ]
+    return block(
+        "PushLimits",
+        "the largest push survived in each direction",
+        table(rows, header=["push", "limit", "just above the limit"]),
+    )
+
+
+def _rough_summary(r: Any) -> str:
+    return (
+        f"{100 * r.probability:.0f} % of {len(r.seeds)} rough grounds survived for "
+        f"{num(r.survival_time, 's')} (roughness {num(r.roughness, 'm', 4)}, blocks "
+        f"{num(r.block_width, 'm', 4)})"
+    )
+
+
+def text_rough(r: Any) -> str:
+    q = r.steps_survived_quantiles()
+    return lines(
+        f"RoughGroundSurvival: {_rough_summary(r)}",
+        f"  steps before failing (10 / 50 / 90 %): {' / '.join(num(v, '', 4) for v in q)}",
+    )
+
+
+def html_rough(r: Any) -> str:
+    statuses: dict[str, int] = {}
+    for s in r.status:
+        statuses[s] = statuses.get(s, 0) + 1
+    q = r.steps_survived_quantiles()
+    rows = [
+        ("survived", f"{int(np.sum(r.survived))} of {len(r.seeds)}"),
+        ("steps before failing, 10 / 50 / 90 %", " / ".join(num(v, "", 4) for v in q)),
+        *((f"status {name}", num(n)) for name, n in sorted(statuses.items())),
+    ]
+    return block("RoughGroundSurvival", _rough_summary(r), table(rows))
+
+
+def _robustness_best(m: Any) -> str:
+    h = np.asarray(m.max_step_down, dtype=float)
+    if not np.isfinite(h).any():
+        return "no stable gait in any cell"
+    i, j = np.unravel_index(int(np.nanargmax(h)), h.shape)
+    return (
+        f"largest step down {num(h[i, j], 'm', 4)} at touchdown angle "
+        f"{num(m.x_values[j], 'deg')}, stiffness {num(m.y_values[i], 'N/m')}"
+    )
+
+
+def text_robustness_map(m: Any, modes: Sequence[str]) -> str:
+    ny, nx = m.shape
+    stable = int(np.isfinite(np.asarray(m.max_step_down, dtype=float)).sum())
+    counts = ", ".join(f"{name} {n}" for name, n in _mode_counts(m, modes) if n)
+    return lines(
+        f"RobustnessMap: {nx} x {ny} cells, touchdown angle {_span(m.x_values, 'deg')} x "
+        f"stiffness {_span(m.y_values, 'N/m')}; energy = {num(m.energy, 'J')}",
+        f"  {stable} cells with a stable gait; {_robustness_best(m)}",
+        f"  how it fails just above the limit: {counts or '-'}",
+    )
+
+
+def _mode_counts(m: Any, modes: Sequence[str]) -> list[tuple[str, int]]:
+    mode = np.asarray(m.failure_mode)
+    return [(name, int((mode == k).sum())) for k, name in enumerate(modes)]
+
+
+def html_robustness_map(m: Any, modes: Sequence[str]) -> str:
+    ny, nx = m.shape
+    h = np.asarray(m.max_step_down, dtype=float)
+    grid = [
+        ("touchdown angle", _span(m.x_values, "deg")),
+        ("stiffness", _span(m.y_values, "N/m")),
+        ("energy (fixed)", num(m.energy, "J")),
+        ("cells", num(nx * ny)),
+        ("cells with a stable gait", num(int(np.isfinite(h).sum()))),
+        ("survival time", num(m.survival_time, "s")),
+    ]
+    return block(
+        "RobustnessMap",
+        f"{nx} x {ny} at E = {num(m.energy, 'J')}; {_robustness_best(m)}",
+        table(grid, caption="grid"),
+        table(_mode_counts(m, modes), header=["failure just above the limit", "cells"]),
+    )

@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from . import _display
 from . import _engine as eng
 from . import _gait_kernels as gk
 from ._parallel import run_chunks
@@ -150,6 +151,12 @@ class LimitResult:
             "survival_time": self.survival_time,
         }  # fmt: skip
 
+    def __repr__(self) -> str:  # Jupyter: walker_core._display
+        return _display.text_limit(self)
+
+    def _repr_html_(self) -> str:
+        return _display.html_limit(self)
+
 
 @dataclass(frozen=True, slots=True)
 class PushLimits:
@@ -162,6 +169,12 @@ class PushLimits:
 
     def to_dict(self) -> dict:
         return {name: getattr(self, name).to_dict() for name in PUSH_DIRECTIONS}
+
+    def __repr__(self) -> str:  # Jupyter: walker_core._display
+        return _display.text_pushes(self)
+
+    def _repr_html_(self) -> str:
+        return _display.html_pushes(self)
 
 
 @dataclass(frozen=True, slots=True)
@@ -201,6 +214,12 @@ class RoughGroundSurvival:
             "steps": self.steps.tolist(), "end_time": self.end_time.tolist(),
             "status": list(self.status),
         }  # fmt: skip
+
+    def __repr__(self) -> str:  # Jupyter: walker_core._display
+        return _display.text_rough(self)
+
+    def _repr_html_(self) -> str:
+        return _display.html_rough(self)
 
 
 def _num(v: float) -> float | None:

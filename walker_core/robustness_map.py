@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from . import _display
 from ._export import save_by_extension
 from ._parallel import run_chunks
 from .gaits import gait_rows
@@ -108,6 +109,12 @@ class RobustnessMap:
         np.savez_compressed(path, **{n: getattr(self, n) for n in ARRAY_FIELDS},
                             x_values=self.x_values, y_values=self.y_values,
                             meta=np.array(json.dumps(meta)))  # fmt: skip
+
+    def __repr__(self) -> str:  # Jupyter: walker_core._display
+        return _display.text_robustness_map(self, FAILURE_MODES)
+
+    def _repr_html_(self) -> str:
+        return _display.html_robustness_map(self, FAILURE_MODES)
 
     def save(self, path: str | Path) -> None:
         """Write .json, .csv or .npz by the file extension."""
