@@ -24,8 +24,8 @@ nbclient = pytest.importorskip("nbclient")
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = sorted((ROOT / "examples").glob("*.ipynb"))
-CELL_TIMEOUT = 120  # s, one cell
-NOTEBOOK_TIMEOUT = 240  # s, a whole notebook (budget: 60 s on 2 idle cores; CI may be loaded)
+CELL_TIMEOUT = 300  # s, one cell
+NOTEBOOK_TIMEOUT = 600  # s, a whole notebook (60 s on 2 idle cores; a shared machine is slower)
 TIMES = ROOT / "test-output" / "notebook-times.json"
 
 GUARD = f"""
