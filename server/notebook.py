@@ -51,6 +51,7 @@ def figures(traj, gaits=None, convergence=None, *, max_points: int | None = None
     cycle of the one the run converges to; convergence: `gait_of(traj, gaits)`, computed here
     when gaits are given without it. max_points thins every time series (None: every sample).
     """
+    _check_trajectory(traj)
     if gaits is not None and convergence is None:
         from walker_core import gait_of
 
@@ -58,6 +59,13 @@ def figures(traj, gaits=None, convergence=None, *, max_points: int | None = None
     dicts = _figures.build_figures(traj, gaits=gaits, convergence=convergence,
                                    max_points=max_points)  # fmt: skip
     return {key: as_plotly(fig, HEIGHTS.get(key, DEFAULT_HEIGHT)) for key, fig in dicts.items()}
+
+
+def _check_trajectory(traj) -> None:
+    from walker_core import Trajectory
+
+    if not isinstance(traj, Trajectory):
+        raise ValueError(f"traj must be a walker_core.Trajectory, got {type(traj).__name__}")
 
 
 def report_figures(params=None, duration: float = 100.0, map_size: int = 0) -> dict:
@@ -93,6 +101,7 @@ def animation_html(traj) -> str:
     `MAX_EXPORT_SECONDS` = 60 s, at 30 frames/s)."""
     from .dashboard import sessions
 
+    _check_trajectory(traj)
     with _quiet_in_ipython():
         return sessions._export_html(traj, threading.Event())  # never cancelled here
 

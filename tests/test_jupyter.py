@@ -292,6 +292,8 @@ def test_figures_are_plotly_figures_of_the_shared_dicts(run, gaits):
     names = [t.name for t in figs["fig7"].data]
     assert any(n.startswith("limit cycle") for n in names)
     assert sum(n.startswith("VLO of gait") for n in names) == len(gaits)
+    with pytest.raises(ValueError, match="traj must be a walker_core.Trajectory, got dict"):
+        notebook.figures({"t": [0.0]})
     plain = notebook.figures(run)  # no gaits: Figure 7 shows the run's last step
     assert "last step of the run" in [t.name for t in plain["fig7"].data]
 
