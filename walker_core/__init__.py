@@ -8,6 +8,7 @@ Public API::
 
 from .basin import Basin, basin_of_attraction
 from .convergence import GaitConvergence, gait_of
+from .gait_list import Gaits
 from .gaits import PeriodicGait, find_gaits
 from .ground import FLAT, FlatGround, Ground, RoughGround, StepGround, ground_from_dict
 from .params import PARAM_RANGES, WalkerParams
@@ -69,6 +70,7 @@ __all__ = [
     "Basin",
     "CLASSIFICATIONS",
     "GaitConvergence",
+    "Gaits",
     "MapCancelled",
     "PeriodicGait",
     "RunningStep",

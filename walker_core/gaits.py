@@ -16,8 +16,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import _display
 from . import _gait_kernels as gk
 from ._engine import SECTION_APEX
+from .gait_list import Gaits
 from .params import WalkerParams
 from .running import SYMMETRIC_TOLERANCE as RUNNING_SYMMETRIC_TOLERANCE
 from .running import RunningGaitRow, running_gait_rows
@@ -135,6 +137,12 @@ class PeriodicGait:
         if include_trajectory:
             out["trajectory"] = self.trajectory.to_dict()
         return out
+
+    def __repr__(self) -> str:  # Jupyter: walker_core._display
+        return _display.text_gait(self)
+
+    def _repr_html_(self) -> str:
+        return _display.html_gait(self)
 
 
 def eigenvalues_of(jac: np.ndarray) -> tuple[complex, complex]:
@@ -289,9 +297,10 @@ def _running_gait_from_row(params: WalkerParams, row: RunningGaitRow) -> Periodi
     )  # fmt: skip
 
 
-def find_gaits(params: WalkerParams, kind: str = "both") -> list[PeriodicGait]:
+def find_gaits(params: WalkerParams, kind: str = "both") -> Gaits:
     """Every period-1 gait the searches find at `params`: kind "both" (default), "walking" or
-    "running". Walking gaits come first, then running gaits, each most stable first.
+    "running". Walking gaits come first, then running gaits, each most stable first. A `Gaits`:
+    a list of PeriodicGait that also knows `params` and shows itself as a table.
 
     See the README ("Gait analysis and stability maps") for the search regions and what they can
     miss. An empty list means no periodic gait of the asked kind was found.
@@ -309,4 +318,4 @@ def find_gaits(params: WalkerParams, kind: str = "both") -> list[PeriodicGait]:
         running, _ = running_gait_rows(params)
         running.sort(key=lambda r: (r.spectral_radius, r.y))
         out += [_running_gait_from_row(params, r) for r in running]
-    return out
+    return Gaits(out, params)
