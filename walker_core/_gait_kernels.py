@@ -523,16 +523,18 @@ def search_gaits(par, energy, n_coarse, n_fine, n_sym, settle_steps, rtol, atol,
     return n_found
 
 
-def bind(step, jit=None):
+def bind(step, jit=None, suffix=""):
     """The search functions (`search_gaits`, `newton`, `jacobian`) driven by the step map `step`,
-    as plain Python functions, or compiled with `jit` (e.g. numba.njit) when given."""
+    as plain Python functions, or compiled with `jit` (e.g. numba.njit) when given. `suffix` is
+    appended to the copies' qualified names: each compiled binding needs its own (numba's cache
+    is keyed by it)."""
     wrap = jit if jit is not None else (lambda f: f)
 
     def clone(fn, **bindings):
         scope = dict(fn.__globals__)
         scope.update(bindings)
         copy = types.FunctionType(fn.__code__, scope, fn.__name__, fn.__defaults__, fn.__closure__)
-        copy.__qualname__ = fn.__qualname__
+        copy.__qualname__ = fn.__qualname__ + suffix
         copy.__doc__ = fn.__doc__
         return wrap(copy)
 
@@ -552,13 +554,26 @@ def bind(step, jit=None):
     return types.SimpleNamespace(search_gaits=search_b, newton=newton_b, jacobian=jacobian_b)
 
 
-# The compiled search on the compiled engine (the only compiled binding, so its cache is unique).
+@njit(cache=True)
+def vlo_two_steps(par, energy, y, dy, rtol, atol):
+    """Two steps of the VLO return map (the period-2 map): the second step's state, the sums of
+    durations, lengths, flight and double-support times; the first failing step's outcome."""
+    o, y1, dy1, dx1, t1, l1, f1, d1 = vlo_step(par, energy, y, dy, rtol, atol)
+    if o != OK:
+        return o, y1, dy1, dx1, t1, l1, f1, d1
+    o, y2, dy2, dx2, t2, l2, f2, d2 = vlo_step(par, energy, y1, dy1, rtol, atol)
+    return o, y2, dy2, dx2, t1 + t2, l1 + l2, f1 + f2, d1 + d2
+
+
+# The compiled searches on the compiled engine: the step map and the two-step map (each binding
+# has its own name suffix, so their numba caches are distinct).
 step_map = vlo_step
 compiled = bind(vlo_step, njit(cache=True))
 search_gaits_c = compiled.search_gaits
 newton_c = compiled.newton
 jacobian_c = compiled.jacobian
 vlo_height_range_c = njit(cache=True)(vlo_height_range)
+compiled_period2 = bind(vlo_two_steps, njit(cache=True), suffix="_period2")
 
 
 @njit(cache=True)

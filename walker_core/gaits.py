@@ -1,10 +1,12 @@
-"""Period-1 walking gaits: fixed points of the VLO return map and their Floquet multipliers.
+"""Periodic walking gaits: fixed points of the VLO return map (period 1) or of its square
+(period 2), and their Floquet multipliers.
 
-`find_gaits(params)` runs the systematic search of `_gait_kernels.search_gaits` (symmetric scan
-on dy = 0, a grid of Newton seeds, forward iteration), then for each fixed point computes the
-Jacobian of the return map by central differences at two step sizes combined by Richardson
-extrapolation, its two eigenvalues (the step-to-step Floquet multipliers), and the one-step
-trajectory.
+`find_gaits(params, period=1)` runs the systematic search of `_gait_kernels.search_gaits`
+(symmetric scan on dy = 0, a grid of Newton seeds, forward iteration) on the step map, or on the
+two-step map for period 2 (keeping the fixed points that are not period-1 gaits, one per orbit),
+then for each fixed point computes the Jacobian of the (period-fold) map by central differences
+at two step sizes combined by Richardson extrapolation, its two eigenvalues (the Floquet
+multipliers), and the trajectory of one period.
 """
 
 from __future__ import annotations
@@ -34,9 +36,30 @@ SYMMETRIC_TOLERANCE = 1e-8  # |dy| at VLO below which a gait counts as symmetric
 TRAJECTORY_DT = 1e-3  # s
 
 
+PERIODS = (1, 2)
+PERIOD1_DISTANCE = 1e-6  # a period-2 fixed point this close to its image is a period-1 gait
+
+
+@dataclass(frozen=True, slots=True)
+class GaitStep:
+    """One step of a periodic gait: the VLO state it starts from (y, dy, dx: m, m/s, m/s), its
+    duration (s), length (m, between the stance feet) and double-support time (s)."""
+
+    y: float
+    dy: float
+    dx: float
+    duration: float
+    length: float
+    double_support_time: float
+
+    def to_dict(self) -> dict:
+        return {name: getattr(self, name) for name in self.__slots__}
+
+
 @dataclass(frozen=True, slots=True)
 class GaitRow:
-    """The numbers of one periodic gait, without its trajectory (what the stability map keeps)."""
+    """The numbers of one periodic gait, without its trajectory (what the stability map keeps).
+    step_duration, step_length, double_support_time: totals over the period."""
 
     y: float
     dy: float
@@ -46,6 +69,8 @@ class GaitRow:
     double_support_time: float
     residual: float
     eigenvalues: tuple[complex, complex]
+    period: int = 1
+    steps: tuple[GaitStep, ...] = ()
 
     @property
     def spectral_radius(self) -> float:
@@ -54,16 +79,20 @@ class GaitRow:
 
 @dataclass(frozen=True, slots=True)
 class PeriodicGait:
-    """A period-1 walking gait, described at its vertical leg orientation (VLO) state.
+    """A periodic walking gait (period 1 or 2 steps), described at its vertical leg orientation
+    (VLO) state.
 
-    y, dy, dx: VLO state (m, m/s, m/s); step_duration (s) and step_length (m, between
-    consecutive stance feet) of one step; mean_speed = step_length / step_duration (m/s);
+    y, dy, dx: VLO state (m, m/s, m/s) (period 2: of the first step, the higher VLO);
+    step_duration (s) and step_length (m, between consecutive stance feet): of one step (period 2:
+    the mean over the two); mean_speed = step_length / step_duration (m/s);
     double_support_fraction of the step; peak_vertical_force of a leg (body weights, over the
     1 ms samples of the step); eigenvalues: the two Floquet multipliers of the step-to-step map
     (largest modulus first); spectral_radius = max |eigenvalue|; stable = spectral_radius < 1;
     symmetric = |dy| < 1e-8 at VLO (the step is time-reversal symmetric about VLO);
-    residual = |P(s) - s| at the fixed point; trajectory: one step, VLO to next VLO, sampled at
-    1 ms (at its two ends if the step is shorter).
+    residual = |P^period(s) - s| at the fixed point; trajectory: one period, VLO to VLO,
+    sampled at 1 ms (at its two ends if shorter); period; steps: each step of the period
+    (`GaitStep`: its start state, duration, length). The multipliers are those of the
+    period-fold map P^period.
     """
 
     params: WalkerParams
@@ -81,6 +110,8 @@ class PeriodicGait:
     symmetric: bool
     residual: float
     trajectory: Trajectory = field(repr=False, compare=False)
+    period: int = 1
+    steps: tuple[GaitStep, ...] = ()
 
     @property
     def start(self) -> StartState:
@@ -103,6 +134,8 @@ class PeriodicGait:
             "stable": self.stable,
             "symmetric": self.symmetric,
             "residual": self.residual,
+            "period": self.period,
+            "steps": [st.to_dict() for st in self.steps],
         }
         if include_trajectory:
             out["trajectory"] = self.trajectory.to_dict()
@@ -187,41 +220,84 @@ def scaled_problem(params: WalkerParams) -> tuple[WalkerParams, float, float]:
     return similar, length, time
 
 
-def gait_rows(params: WalkerParams, rtol: float = RTOL) -> tuple[list[GaitRow], np.ndarray]:
+def gait_rows(
+    params: WalkerParams, rtol: float = RTOL, period: int = 1
+) -> tuple[list[GaitRow], np.ndarray]:
     """The periodic gaits' numbers at `params` (unsorted) and the search statistics
     [step-map calls outside Newton, seed steps with flight, valid seed steps, walking seed steps].
 
-    The search runs on the dynamically similar walker of `scaled_problem`.
+    The search runs on the dynamically similar walker of `scaled_problem`, on the step map
+    (period 1) or the two-step map (period 2: fixed points that are not period-1 gaits, one per
+    orbit, its higher VLO first).
     """
     similar, length, time = scaled_problem(params)
     speed = length / time
     par = similar.as_array()
+    kernels = gk.compiled if period == 1 else gk.compiled_period2
     found = np.zeros((gk.MAX_GAITS, gk.N_COLS))
     stats = np.zeros(4)
-    n = gk.search_gaits_c(
+    n = kernels.search_gaits(
         par, similar.energy, N_COARSE, N_FINE, N_SYMMETRIC, SETTLE_STEPS,
         rtol, rtol, SEED_RTOL, RESIDUAL_TOLERANCE, found, stats,
     )  # fmt: skip
     rows = []
     jac = np.empty((2, 2))
+    kept: list[tuple[float, float]] = []
     for i in range(n):
         y, dy = found[i, gk.COL_Y], found[i, gk.COL_DY]
-        if not gk.jacobian_c(par, similar.energy, y, dy, JACOBIAN_STEP, rtol, rtol,
-                             jac):  # fmt: skip
+        steps = _steps_of(par, similar.energy, y, dy, period, rtol)
+        if steps is None:
+            continue
+        if period > 1:
+            if math.hypot(steps[1].y - y, steps[1].dy - dy) < PERIOD1_DISTANCE:
+                continue  # a period-1 gait
+            first = max(range(period), key=lambda q: steps[q].y)
+            steps = steps[first:] + steps[:first]
+            y, dy = steps[0].y, steps[0].dy
+            if any(math.hypot(y - a, dy - b) < 1e-7 for a, b in kept):
+                continue  # the other phase of an orbit already kept
+        if not kernels.jacobian(par, similar.energy, y, dy, JACOBIAN_STEP, rtol, rtol, jac):
             continue  # on the edge of the walking region: its stability is not defined
+        kept.append((y, dy))
+        scaled_steps = tuple(
+            GaitStep(
+                y=st.y * length,
+                dy=st.dy * speed,
+                dx=st.dx * speed,
+                duration=st.duration * time,
+                length=st.length * length,
+                double_support_time=st.double_support_time * time,
+            )  # fmt: skip
+            for st in steps
+        )
         rows.append(
             GaitRow(
                 y=float(y * length),
                 dy=float(dy * speed),
-                dx=float(found[i, gk.COL_DX] * speed),
-                step_duration=float(found[i, gk.COL_DURATION] * time),
-                step_length=float(found[i, gk.COL_LENGTH] * length),
-                double_support_time=float(found[i, gk.COL_DOUBLE] * time),
+                dx=scaled_steps[0].dx,
+                step_duration=sum(st.duration for st in scaled_steps),
+                step_length=sum(st.length for st in scaled_steps),
+                double_support_time=sum(st.double_support_time for st in scaled_steps),
                 residual=float(found[i, gk.COL_RESIDUAL] * length),
                 eigenvalues=eigenvalues_of(jac),
+                period=period,
+                steps=scaled_steps,
             )  # fmt: skip
         )
     return rows, stats
+
+
+def _steps_of(par, energy, y, dy, period, rtol) -> list[GaitStep] | None:
+    """The `period` steps from (y, dy) (None if one is not a walking step)."""
+    out = []
+    for _ in range(period):
+        o, y1, dy1, dx1, t, length, _, double = gk.vlo_step(par, energy, y, dy, rtol, rtol)
+        if o != gk.OK:
+            return None
+        dx0 = math.sqrt(max(gk.speed_squared(par, energy, 0.0, y, dy), 0.0))
+        out.append(GaitStep(float(y), float(dy), dx0, float(t), float(length), float(double)))
+        y, dy = y1, dy1
+    return out
 
 
 def _gait_from_row(params: WalkerParams, row: GaitRow) -> PeriodicGait:
@@ -231,24 +307,30 @@ def _gait_from_row(params: WalkerParams, row: GaitRow) -> PeriodicGait:
     bw = params.body_weight
     peak = max(float(np.max(leg.force_y)) for leg in traj.legs) / bw
     radius = row.spectral_radius
+    k = row.period
     return PeriodicGait(
-        params=params, y=row.y, dy=row.dy, dx=row.dx, step_duration=row.step_duration,
-        step_length=row.step_length, mean_speed=row.step_length / row.step_duration,
+        params=params, y=row.y, dy=row.dy, dx=row.dx, step_duration=row.step_duration / k,
+        step_length=row.step_length / k, mean_speed=row.step_length / row.step_duration,
         double_support_fraction=row.double_support_time / row.step_duration,
         peak_vertical_force=peak, eigenvalues=row.eigenvalues, spectral_radius=radius,
-        stable=bool(radius < 1.0), symmetric=bool(abs(row.dy) < SYMMETRIC_TOLERANCE),
-        residual=row.residual, trajectory=traj,
+        stable=bool(radius < 1.0),
+        symmetric=bool(all(abs(st.dy) < SYMMETRIC_TOLERANCE for st in row.steps)),
+        residual=row.residual, trajectory=traj, period=k, steps=row.steps,
     )  # fmt: skip
 
 
-def find_gaits(params: WalkerParams) -> list[PeriodicGait]:
-    """Every period-1 walking gait the search finds at `params`, most stable first.
+def find_gaits(params: WalkerParams, period: int = 1) -> list[PeriodicGait]:
+    """Every period-`period` walking gait (1 or 2 steps) the search finds at `params`, most
+    stable first. Period 2: fixed points of the two-step map that are not period-1 gaits, one
+    per orbit.
 
     See the README ("Gait analysis and stability maps") for the search region and what it can
     miss. An empty list means no periodic walking gait was found.
     """
     if not isinstance(params, WalkerParams):
         raise ValueError(f"params must be a WalkerParams, got {type(params).__name__}")
-    rows, _ = gait_rows(params)
+    if isinstance(period, bool) or period not in PERIODS:
+        raise ValueError(f"period = {period!r} is out of range: need 1 or 2")
+    rows, _ = gait_rows(params, period=period)
     rows.sort(key=lambda r: (r.spectral_radius, r.y, r.dy))
     return [_gait_from_row(params, r) for r in rows]
