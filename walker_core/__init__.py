@@ -7,8 +7,9 @@ Public API::
 """
 
 from .basin import Basin, basin_of_attraction
+from .continuation import Bifurcation, BranchEnd, GaitBranch, continue_gait, switch_branch
 from .convergence import GaitConvergence, gait_of
-from .gaits import PeriodicGait, find_gaits
+from .gaits import GaitStep, PeriodicGait, find_gaits
 from .params import PARAM_RANGES, WalkerParams
 from .return_map import StepResult, return_map
 from .simulate import simulate
@@ -20,6 +21,7 @@ from .stability_map import (
     stability_map_energy,
 )
 from .start import ASSIGNMENT_START, StartState
+from .step_maps import WALKING_VLO, MapStep, StepMap
 from .trajectory import (
     GAITS,
     PHASE_NAMES,
@@ -51,7 +53,16 @@ __all__ = [
     "__version__",
     "simulate",
     "Basin",
+    "Bifurcation",
+    "BranchEnd",
     "CLASSIFICATIONS",
+    "GaitBranch",
+    "GaitStep",
+    "MapStep",
+    "StepMap",
+    "WALKING_VLO",
+    "continue_gait",
+    "switch_branch",
     "GaitConvergence",
     "MapCancelled",
     "PeriodicGait",
