@@ -36,20 +36,20 @@ def _scipy_step():
 
 @pytest.fixture(scope="module")
 def k20_branch() -> GaitBranch:
-    stable = [g for g in find_gaits(K20) if g.stable]
+    stable = [g for g in find_gaits(K20, "walking") if g.stable]
     assert stable, "a stable gait at 77 deg, 20 kN/m, 816 J"
     return continue_gait(K20, stable[0], "touchdown_angle", (60.0, 80.0))
 
 
 @pytest.fixture(scope="module")
 def p65_branch() -> GaitBranch:
-    return continue_gait(P65, find_gaits(P65)[0], "touchdown_angle", (60.0, 80.0))
+    return continue_gait(P65, find_gaits(P65, "walking")[0], "touchdown_angle", (60.0, 80.0))
 
 
 @pytest.fixture(scope="module")
 def assignment_branches() -> list[GaitBranch]:
     p = WalkerParams()
-    return [continue_gait(p, g, "touchdown_angle", (60.0, 80.0)) for g in find_gaits(p)]
+    return [continue_gait(p, g, "touchdown_angle", (60.0, 80.0)) for g in find_gaits(p, "walking")]
 
 
 def _check_by_definition(branch: GaitBranch) -> None:
@@ -85,7 +85,7 @@ def _check_by_definition(branch: GaitBranch) -> None:
 
 
 def test_period1_gait_at_65_deg_has_real_multipliers_near_minus_2_03_and_minus_0_98():
-    gaits = find_gaits(P65)
+    gaits = find_gaits(P65, "walking")
     assert len(gaits) >= 1
     m = gaits[0].eigenvalues
     assert all(abs(e.imag) < 1e-12 for e in m)
@@ -218,7 +218,7 @@ def test_assignment_branches_symmetry_breaking_and_neimark_sacker(assignment_bra
     assert np.max(np.abs(asym2.states[:, 1])) > 0.1  # asymmetric gaits
     # it is the branch of the stable asymmetric gait of the assignment
     i = int(np.argmin(np.abs(asym2.parameter_values - 68.0)))
-    g = find_gaits(WalkerParams())[0]
+    g = find_gaits(WalkerParams(), "walking")[0]
     assert abs(asym2.parameter_values[i] - 68.0) < 0.05
     assert math.hypot(asym2.states[i, 0] - g.y, asym2.states[i, 1] - g.dy) < 0.01
 
@@ -235,7 +235,7 @@ def test_branch_arrays_and_ends(k20_branch):
 
 
 def test_continuation_along_stiffness_and_energy_finds_the_same_gaits():
-    g = [x for x in find_gaits(K20) if x.stable][0]
+    g = [x for x in find_gaits(K20, "walking") if x.stable][0]
     for name, stop in (("stiffness", (15_000.0, 25_000.0)), ("energy", (800.0, 830.0))):
         br = continue_gait(K20, g, name, stop)
         _check_by_definition(br)

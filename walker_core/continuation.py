@@ -39,7 +39,7 @@ from typing import Any
 import numpy as np
 
 from .params import WalkerParams
-from .step_maps import WALKING_VLO, MapStep, StepMap, iterate
+from .step_maps import STEP_MAPS, WALKING_VLO, MapStep, StepMap, iterate, step_map_of
 
 PARAMETERS = ("touchdown_angle", "stiffness", "energy")
 UNITS = {"touchdown_angle": "deg", "stiffness": "N/m", "energy": "J"}
@@ -714,8 +714,12 @@ def _bounds(params: WalkerParams, parameter: str, stop) -> tuple[float, float]:
 
 
 def _start_state(gait: Any, step_map: StepMap) -> np.ndarray:
-    if hasattr(gait, "y") and hasattr(gait, "dy") and step_map.name == WALKING_VLO.name:
-        return np.array([gait.y, gait.dy], dtype=float)
+    if hasattr(gait, "y") and hasattr(gait, "dy"):
+        if step_map is not step_map_of(gait):
+            raise ValueError(f"gait: a {gait.kind} gait is not a fixed point of {step_map.name}")
+        if step_map.name == WALKING_VLO.name:
+            return np.array([gait.y, gait.dy], dtype=float)
+        return np.array([gait.y], dtype=float)
     try:
         s = np.array(gait, dtype=float).ravel()
     except (TypeError, ValueError):
@@ -733,7 +737,7 @@ def continue_gait(
     *,
     direction: str = "both",
     period: int | None = None,
-    step_map: StepMap = WALKING_VLO,
+    step_map: StepMap | None = None,
     initial_step: float = 0.01,
     max_step: float = 0.05,
     min_step: float = 1e-6,
@@ -744,7 +748,9 @@ def continue_gait(
     0.2x-5x the value otherwise).
 
     direction: "both", "up" (increasing parameter first) or "down". period: of the gait
-    (default: `gait.period`, else 1). Steps are in scaled arclength (see the module docstring).
+    (default: `gait.period`, else 1). step_map: default by the gait's kind, `WALKING_VLO` or
+    `RUNNING_APEX` (a state tuple: walking). Steps are in scaled arclength (see the module
+    docstring).
     """
     if not isinstance(params, WalkerParams):
         raise ValueError(f"params must be a WalkerParams, got {type(params).__name__}")
@@ -760,6 +766,8 @@ def continue_gait(
     if isinstance(max_points, bool) or not isinstance(max_points, int) or max_points < 2:
         raise ValueError("max_points must be an integer >= 2")
     bounds = _bounds(params, parameter, stop)
+    if step_map is None:
+        step_map = step_map_of(gait)
     prob = _Problem(step_map, params, parameter, period)
     z0 = prob.z_of(_start_state(gait, step_map), getattr(params, parameter))
     e_p = np.zeros(prob.n + 1)
@@ -791,7 +799,6 @@ def switch_branch(
     bifurcation: Bifurcation,
     stop: tuple[float, float] | None = None,
     *,
-    step_map: StepMap = WALKING_VLO,
     offset: float = 1e-4,
     initial_step: float = 0.01,
     max_step: float = 0.05,
@@ -807,6 +814,7 @@ def switch_branch(
             "period_doubling, symmetry_breaking or branch_point"
         )
     period = branch.period * (2 if bifurcation.kind == "period_doubling" else 1)
+    step_map = STEP_MAPS[branch.step_map]
     prob = _Problem(step_map, branch.base_params, branch.parameter, period)
     old = _Problem(step_map, branch.base_params, branch.parameter, branch.period)
     z_star = prob.z_of(bifurcation.state, bifurcation.parameter_value)

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _gait_kernels as gk
+from . import _running_kernels as rk
 from .params import WalkerParams
 
 STEP_RTOL = 1e-12  # integration tolerance (relative and absolute) of the analysis' steps
@@ -88,7 +89,36 @@ WALKING_VLO = StepMap(
     scales=_walking_vlo_scales,
 )
 
-STEP_MAPS = {WALKING_VLO.name: WALKING_VLO}
+
+
+def _running_apex_step(params: WalkerParams, state: np.ndarray) -> MapStep:
+    o, y1, dx1, t, length, *_ = rk.running_step(
+        params.as_array(), params.energy, float(state[0]), STEP_RTOL, STEP_RTOL
+    )
+    return MapStep(rk.OUTCOMES[o], (float(y1),), float(t), float(length), float(dx1))
+
+
+def _running_apex_scales(params: WalkerParams) -> np.ndarray:
+    return np.array([params.rest_length], dtype=float)
+
+
+#: The running step map on the flight-apex section: state (y,) (the apex height; dx from E),
+#: flight, one stance without double support, flight up to the next apex.
+RUNNING_APEX = StepMap(
+    name="running_apex",
+    gait="running",
+    state_names=("y",),
+    state_units=("m",),
+    step=_running_apex_step,
+    scales=_running_apex_scales,
+)
+
+STEP_MAPS = {m.name: m for m in (WALKING_VLO, RUNNING_APEX)}
+
+
+def step_map_of(gait) -> StepMap:
+    """The step map a `PeriodicGait` is a fixed point of (by its `kind`)."""
+    return RUNNING_APEX if getattr(gait, "kind", "walking") == "running" else WALKING_VLO
 
 
 def iterate(step_map: StepMap, params: WalkerParams, state, period: int) -> list[MapStep]:
