@@ -295,6 +295,72 @@ def vlo_height_range(par, energy):
     return y_lo + 1e-9 * span, y_hi - 1e-9 * span
 
 
+@njit(cache=True)
+def coarse_point(par, energy, y_lo, y_hi, n_coarse, i, j):
+    """(y, dy, dy_max(y)) of point (i, j) of the search's coarse grid."""
+    y = y_lo + (y_hi - y_lo) / n_coarse * (i + 0.5)
+    dmax = math.sqrt(max(speed_squared(par, energy, 0.0, y, 0.0), 0.0))
+    return y, dmax * (-1.0 + 2.0 * (j + 0.5) / n_coarse), dmax
+
+
+@njit(cache=True)
+def coarse_outcomes(par, energy, n_coarse, seed_rtol, counts):
+    """What the search's coarse grid says about the steps, stopping at the first walking step
+    (points visited centre-out): counts = [calls, flight steps, valid steps, walking steps]
+    of the points visited (walking steps 0 or 1)."""
+    for q in range(4):
+        counts[q] = 0.0
+    y_lo, y_hi = vlo_height_range_c(par, energy)
+    if y_hi <= y_lo:
+        return
+    c = 0.5 * (n_coarse - 1)
+    order = np.argsort(np.array([(i - c) ** 2 + (j - c) ** 2 + 1e-3 * (i * n_coarse + j)
+                                 for i in range(n_coarse) for j in range(n_coarse)]))  # fmt: skip
+    for q in range(order.shape[0]):
+        i = order[q] // n_coarse
+        j = order[q] % n_coarse
+        y, dy, _ = coarse_point(par, energy, y_lo, y_hi, n_coarse, i, j)
+        o, _, _, _, _, _, fl, _ = vlo_step(par, energy, y, dy, seed_rtol, seed_rtol)
+        counts[0] += 1.0
+        if o != INVALID:
+            counts[2] += 1.0
+        if fl > 0.0:
+            counts[1] += 1.0
+        if o == OK:
+            counts[3] += 1.0
+            return
+
+
+def coarse_grid(par, energy, y_lo, y_hi, n_coarse, seed_rtol, counts):
+    """The search's coarse n_coarse x n_coarse grid over the region (dy scaled by dy_max(y)):
+    adds [calls, flight steps, valid steps, walking steps] to `counts` and returns the box of
+    the walking steps (y0, y1, dy0, dy1; inf / -inf if none) and the coarse cell (cy, cd).
+    Point (i, j): `coarse_point`."""
+    box_y0 = np.inf
+    box_y1 = -np.inf
+    box_d0 = np.inf
+    box_d1 = -np.inf
+    cy = (y_hi - y_lo) / n_coarse
+    cd = 0.0
+    for i in range(n_coarse):
+        for j in range(n_coarse):
+            y, dy, dmax = coarse_point(par, energy, y_lo, y_hi, n_coarse, i, j)
+            cd = max(cd, 2.0 * dmax / n_coarse)
+            o, y1, dy1, _, _, _, fl, _ = step_map(par, energy, y, dy, seed_rtol, seed_rtol)
+            counts[0] += 1.0
+            if o != INVALID:
+                counts[2] += 1.0
+            if fl > 0.0:
+                counts[1] += 1.0
+            if o == OK:
+                counts[3] += 1.0
+                box_y0 = min(box_y0, y)
+                box_y1 = max(box_y1, y)
+                box_d0 = min(box_d0, dy)
+                box_d1 = max(box_d1, dy)
+    return box_y0, box_y1, box_d0, box_d1, cy, cd
+
+
 def search_gaits(par, energy, n_coarse, n_fine, n_sym, settle_steps, rtol, atol, seed_rtol,
                  res_tol, found, stats):  # fmt: skip
     """Find the period-1 walking gaits: fixed points of `step_map` on the VLO section.
@@ -330,30 +396,14 @@ def search_gaits(par, energy, n_coarse, n_fine, n_sym, settle_steps, rtol, atol,
     if y_hi <= y_lo:
         return 0
     # --- 1. coarse grid: the box of walking steps ---
-    box_y0 = np.inf
-    box_y1 = -np.inf
-    box_d0 = np.inf
-    box_d1 = -np.inf
-    cy = (y_hi - y_lo) / n_coarse
-    cd = 0.0
-    for i in range(n_coarse):
-        y = y_lo + cy * (i + 0.5)
-        dmax = math.sqrt(max(speed_squared(par, energy, 0.0, y, 0.0), 0.0))
-        cd = max(cd, 2.0 * dmax / n_coarse)
-        for j in range(n_coarse):
-            dy = dmax * (-1.0 + 2.0 * (j + 0.5) / n_coarse)
-            o, y1, dy1, _, _, _, fl, _ = step_map(par, energy, y, dy, seed_rtol, seed_rtol)
-            calls += 1
-            if o != INVALID:
-                valid += 1
-            if fl > 0.0:
-                flights += 1
-            if o == OK:
-                walking += 1
-                box_y0 = min(box_y0, y)
-                box_y1 = max(box_y1, y)
-                box_d0 = min(box_d0, dy)
-                box_d1 = max(box_d1, dy)
+    counts = np.zeros(4)
+    box_y0, box_y1, box_d0, box_d1, cy, cd = coarse_grid(
+        par, energy, y_lo, y_hi, n_coarse, seed_rtol, counts
+    )
+    calls += int(counts[0])
+    flights += int(counts[1])
+    valid += int(counts[2])
+    walking += int(counts[3])
     if walking == 0:
         # no walking step on the coarse grid: look along dy = 0 over the whole range
         box_y0 = y_lo + 0.5 * cy
@@ -541,6 +591,7 @@ def bind(step, jit=None, suffix=""):
     near = clone(_near)
     add_unique = clone(_add_unique)
     height_range = clone(vlo_height_range)
+    coarse_b = clone(coarse_grid, step_map=step)
     newton_b = clone(newton, step_map=step)
     jacobian_b = clone(jacobian, step_map=step)
     search_b = clone(
@@ -550,8 +601,11 @@ def bind(step, jit=None, suffix=""):
         _near=near,
         _add_unique=add_unique,
         vlo_height_range=height_range,
+        coarse_grid=coarse_b,
     )
-    return types.SimpleNamespace(search_gaits=search_b, newton=newton_b, jacobian=jacobian_b)
+    return types.SimpleNamespace(
+        search_gaits=search_b, newton=newton_b, jacobian=jacobian_b, coarse_grid=coarse_b
+    )
 
 
 @njit(cache=True)
@@ -572,6 +626,7 @@ compiled = bind(vlo_step, njit(cache=True))
 search_gaits_c = compiled.search_gaits
 newton_c = compiled.newton
 jacobian_c = compiled.jacobian
+coarse_grid_c = compiled.coarse_grid
 vlo_height_range_c = njit(cache=True)(vlo_height_range)
 compiled_period2 = bind(vlo_two_steps, njit(cache=True), suffix="_period2")
 

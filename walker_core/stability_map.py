@@ -1,9 +1,12 @@
 """Stability maps: the periodic-gait search over a grid of two parameters (`stability_map`,
 `stability_map_energy`, `StabilityMap`).
 
-Each cell runs `gaits.gait_rows` (the full search of `find_gaits`, without trajectories). Cells
-are computed in parallel (a process pool by default, any `concurrent.futures.Executor`, or a
-`dask.distributed.Client`), with a progress callback and cancellation.
+The walking gaits of the cells come from `gait_grid.walking_gaits_on_grid`: the full search of
+`find_gaits` on a sparse lattice of cells and where branches end between neighbours, and the
+gaits followed from cell to cell (a neighbour's gaits are seeds, then Newton) everywhere. Its
+stages run as tasks in parallel (a process pool by default, any `concurrent.futures.Executor`,
+or a `dask.distributed.Client`), with a progress callback and cancellation; the result is the
+same cell for cell with any executor and chunking.
 
 Classification of a cell (index into `CLASSIFICATIONS`):
 - stable_walking: at least one gait with spectral radius < 1;
@@ -32,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from ._export import save_by_extension
+from .gait_grid import walking_gaits_on_grid, warm_up
 from .gaits import gait_rows
 from .params import WalkerParams, check_finite
 
@@ -161,8 +165,13 @@ def _cell_text(v: float) -> str:
 
 def analyse_cell(params: WalkerParams) -> tuple[float, int, int, float, float, int]:
     """(smallest spectral radius, n gaits, n stable, stable speed, stable step duration,
-    classification) of one parameter set."""
+    classification) of one parameter set, from the full search of `find_gaits`."""
     rows, stats = gait_rows(params)
+    return cell_result(rows, stats)
+
+
+def cell_result(rows: list, stats: np.ndarray) -> tuple[float, int, int, float, float, int]:
+    """The map's numbers of one cell from its walking gaits and the search statistics."""
     if not rows:
         flights, walking = stats[1], stats[3]
         cls = RUNNING if walking == 0 and flights > 0 else NO_WALKING
@@ -176,16 +185,6 @@ def analyse_cell(params: WalkerParams) -> tuple[float, int, int, float, float, i
     else:
         speed, duration, cls = math.nan, math.nan, UNSTABLE_WALKING
     return float(radii[best]), len(rows), len(stable), speed, duration, cls
-
-
-def _run_chunk(base: dict, names: tuple[str, str], cells: list[tuple[int, float, float]]):
-    """Worker: analyse the cells [(flat index, x value, y value)] -> (indices, results)."""
-    template = WalkerParams(**base)
-    out = []
-    for flat, xv, yv in cells:
-        params = template.replace(**{names[0]: xv, names[1]: yv})
-        out.append((flat, *analyse_cell(params)))
-    return out
 
 
 # ----- grid validation -------------------------------------------------------------------------
@@ -250,37 +249,21 @@ def _is_dask_client(executor: Any) -> bool:
     return type(executor).__module__.startswith("distributed") and hasattr(executor, "gather")
 
 
+N_STAGES = 8  # task batches of `gait_grid.walking_gaits_on_grid` (for the progress fraction)
+
+
 def _compute(
     base: WalkerParams, x_name: str, y_name: str, xs: np.ndarray, ys: np.ndarray,
     executor, workers, progress, cancel,
 ) -> dict[str, np.ndarray]:  # fmt: skip
     nx, ny = len(xs), len(ys)
     total = nx * ny
-    cells = [(i * nx + j, float(xs[j]), float(ys[i])) for i in range(ny) for j in range(nx)]
-    chunks = [cells[k : k + CHUNK_CELLS] for k in range(0, total, CHUNK_CELLS)]
     base_dict = {
         "touchdown_angle": base.touchdown_angle, "stiffness": base.stiffness,
         "energy": base.energy, "mass": base.mass, "rest_length": base.rest_length,
         "gravity": base.gravity,
     }  # fmt: skip
     names = (x_name, y_name)
-    results = {
-        "spectral_radius": np.full(total, np.nan),
-        "n_gaits": np.zeros(total, dtype=np.int16),
-        "n_stable": np.zeros(total, dtype=np.int16),
-        "stable_speed": np.full(total, np.nan),
-        "stable_step_duration": np.full(total, np.nan),
-        "classification": np.zeros(total, dtype=np.int8),
-    }
-
-    def store(chunk_result) -> None:
-        for flat, radius, n, n_st, speed, duration, cls in chunk_result:
-            results["spectral_radius"][flat] = radius
-            results["n_gaits"][flat] = n
-            results["n_stable"][flat] = n_st
-            results["stable_speed"][flat] = speed
-            results["stable_step_duration"][flat] = duration
-            results["classification"][flat] = cls
 
     def cancelled() -> bool:
         return cancel is not None and cancel.is_set()
@@ -289,53 +272,85 @@ def _compute(
         progress(0, total)
     own = executor is None
     if own:
-        n_workers = workers or os.cpu_count() or 1
-        n_workers = max(1, min(int(n_workers), len(chunks)))
+        n_workers = max(1, min(int(workers or os.cpu_count() or 1), max(nx, ny)))
         context = _pool_context()
         if context.get_start_method() == "fork":
-            gait_rows(base)  # compile (or load) the kernels once; the workers inherit them
+            warm_up()  # compile (or load) the kernels once; the workers inherit them
         executor = cf.ProcessPoolExecutor(
             max_workers=n_workers, mp_context=context, initializer=_worker_init
         )
-    done_cells = 0
+    batches = [0]
+
+    def report(done: int, n: int) -> None:
+        if progress is not None:
+            k = min(batches[0], N_STAGES - 1)
+            progress(min(total - 1, int(total * (k + done / max(n, 1)) / N_STAGES)), total)
+
+    def run(task, args):
+        out = _run_batch(executor, task, args, cancelled, report)
+        batches[0] += 1
+        return out
+
     try:
-        if _is_dask_client(executor):
-            futures = [executor.submit(_run_chunk, base_dict, names, c, pure=False) for c in chunks]
-            pending = list(futures)
-            while pending:
-                if cancelled():
-                    executor.cancel(pending)
-                    raise MapCancelled("stability map cancelled")
-                finished = [fut for fut in pending if fut.done()]
-                if not finished:
-                    time.sleep(0.02)
-                    continue
-                for fut in finished:
-                    pending.remove(fut)
-                    chunk_result = fut.result()
-                    store(chunk_result)
-                    done_cells += len(chunk_result)
-                    if progress is not None:
-                        progress(done_cells, total)
-        else:
-            futures = [executor.submit(_run_chunk, base_dict, names, c) for c in chunks]
-            pending = set(futures)
-            while pending:
-                if cancelled():
-                    for fut in pending:
-                        fut.cancel()
-                    raise MapCancelled("stability map cancelled")
-                done, pending = cf.wait(pending, timeout=0.1, return_when=cf.FIRST_COMPLETED)
-                for fut in done:
-                    chunk_result = fut.result()
-                    store(chunk_result)
-                    done_cells += len(chunk_result)
-                    if progress is not None:
-                        progress(done_cells, total)
+        grid = walking_gaits_on_grid(base_dict, names, xs, ys, run, chunk_cells=CHUNK_CELLS)
     finally:
         if own:
             executor.shutdown(wait=True, cancel_futures=True)
-    return {k: v.reshape(ny, nx) for k, v in results.items()}
+    results = {
+        "spectral_radius": np.full((ny, nx), np.nan),
+        "n_gaits": np.zeros((ny, nx), dtype=np.int16),
+        "n_stable": np.zeros((ny, nx), dtype=np.int16),
+        "stable_speed": np.full((ny, nx), np.nan),
+        "stable_step_duration": np.full((ny, nx), np.nan),
+        "classification": np.zeros((ny, nx), dtype=np.int8),
+    }
+    for i in range(ny):
+        for j in range(nx):
+            values = cell_result(grid.rows[i][j], grid.stats[i][j])
+            for name, v in zip(ARRAY_FIELDS, values, strict=True):
+                results[name][i, j] = v
+    if progress is not None:
+        progress(total, total)
+    return results
+
+
+def _run_batch(executor, task, args: list, cancelled, report) -> list:
+    """task(*a) for every a in args on `executor` (a concurrent.futures.Executor or a
+    dask.distributed.Client), results in order; MapCancelled when cancelled()."""
+    n = len(args)
+    results: list = [None] * n
+    done = 0
+    if _is_dask_client(executor):
+        futures = {executor.submit(task, *a, pure=False): k for k, a in enumerate(args)}
+        pending = list(futures)
+        while pending:
+            if cancelled():
+                executor.cancel(pending)
+                raise MapCancelled("stability map cancelled")
+            finished = [fut for fut in pending if fut.done()]
+            if not finished:
+                time.sleep(0.02)
+                continue
+            for fut in finished:
+                pending.remove(fut)
+                results[futures[fut]] = fut.result()
+                done += 1
+            report(done, n)
+        return results
+    futures = {executor.submit(task, *a): k for k, a in enumerate(args)}
+    pending = set(futures)
+    while pending:
+        if cancelled():
+            for fut in pending:
+                fut.cancel()
+            raise MapCancelled("stability map cancelled")
+        finished, pending = cf.wait(pending, timeout=0.1, return_when=cf.FIRST_COMPLETED)
+        for fut in finished:
+            results[futures[fut]] = fut.result()
+            done += 1
+        if finished:
+            report(done, n)
+    return results
 
 
 def _map(

@@ -90,7 +90,6 @@ WALKING_VLO = StepMap(
 )
 
 
-
 def _running_apex_step(params: WalkerParams, state: np.ndarray) -> MapStep:
     o, y1, dx1, t, length, *_ = rk.running_step(
         params.as_array(), params.energy, float(state[0]), STEP_RTOL, STEP_RTOL
