@@ -2,8 +2,10 @@
 
 Times, in one run:
 1. one `return_map` call and one `find_gaits` call (assignment parameters);
-2. a 100 x 100 (touchdown angle, stiffness) stability map at E = 816 J with the full gait search
-   in every cell (process pool, one worker per core);
+2. a 100 x 100 (touchdown angle, stiffness) stability map at E = 816 J that follows gait
+   branches from cell to cell (`walker_core.gait_grid`, process pool, one worker per core),
+   beside the previous method on the same grid: the full gait search in every cell (same pool
+   size); their per-cell gait counts compared; and (not with --quick) the 200 x 200 map;
 3. a 10 x 10 sub-grid of the same map (every 10th cell) through the SAME search source
    (`walker_core._gait_kernels.bind`) driven by a scipy `solve_ivp` step map (DOP853,
    rtol = atol = 1e-10, terminal events; `benchmarks/_scipy_step.py`), in a process pool of the
@@ -127,11 +129,29 @@ def main() -> None:
     t_map = time.perf_counter() - t0
     cpu = cpu_seconds() - c0
     cells = n * n
-    print(f"stability map {n} x {n} at E = {ENERGY:g} J:          {t_map:9.2f} s wall, "
-          f"{1e3 * t_map / cells * workers:.2f} ms per cell per worker, "
+    print(f"stability map {n} x {n} at E = {ENERGY:g} J (branches):  {t_map:9.2f} s wall, "
           f"CPU {cpu:.1f} s ({1e3 * cpu / cells:.2f} ms per cell)")  # fmt: skip
     counts = np.bincount(m.classification.ravel(), minlength=4)
     print(f"   classification counts (stable, unstable, no walking, running): {counts.tolist()}")
+    all_cells = [(float(angles[j]), float(stiffnesses[i])) for i in range(n) for j in range(n)]
+    t_old, cpu_old, old = run_cells(compiled_cell, all_cells, workers)
+    print(
+        f"same grid, full search in every cell (before): {t_old:9.2f} s wall, "
+        f"CPU {cpu_old:.1f} s; ratio {t_old / t_map:.2f}x wall, {cpu_old / cpu:.2f}x CPU"
+    )
+    old_n = np.array([c[1] for c in old]).reshape(n, n)
+    old_st = np.array([c[2] for c in old]).reshape(n, n)
+    print(f"   gaits: branches {int(m.n_gaits.sum())}, search {int(old_n.sum())}; cells with "
+          f"more / fewer gaits than the search: {int((m.n_gaits > old_n).sum())} / "
+          f"{int((m.n_gaits < old_n).sum())}; stable gaits {int(m.n_stable.sum())} / "
+          f"{int(old_st.sum())}")  # fmt: skip
+    if not args.quick:
+        big = np.linspace(60.0, 80.0, 200), np.linspace(5000.0, 30000.0, 200)
+        t0 = time.perf_counter()
+        c0 = cpu_seconds()
+        stability_map(ENERGY, *big, workers=workers)
+        print(f"stability map 200 x 200 (branches):          {time.perf_counter() - t0:9.2f} s "
+              f"wall, CPU {cpu_seconds() - c0:.1f} s")  # fmt: skip
 
     step = n // sub
     idx = [(i, j) for i in range(0, n, step)[:sub] for j in range(0, n, step)[:sub]]
@@ -156,13 +176,12 @@ def main() -> None:
             if np.isfinite(a[0]) and np.isfinite(b[0])]  # fmt: skip
     diff = max((abs(a - b) for a, b in both), default=0.0)
     same_map = sum(
-        c == (m.spectral_radius[i, j], m.n_gaits[i, j], m.n_stable[i, j])
-        or (np.isnan(c[0]) and np.isnan(m.spectral_radius[i, j]))
+        m.n_gaits[i, j] >= c[1] and m.n_stable[i, j] >= c[2]
         for c, (i, j) in zip(compiled, idx, strict=True)
     )
     print(f"agreement: gait count equal in {same_n}/{ncell} cells; smallest spectral radius "
-          f"differs by at most {diff:.1e} where both found gaits; compiled sub-grid equals the "
-          f"map in {same_map}/{ncell} cells")  # fmt: skip
+          f"differs by at most {diff:.1e} where both found gaits; the map has at least the "
+          f"compiled search's gaits in {same_map}/{ncell} cells")  # fmt: skip
     print(f"load average at end: {os.getloadavg()[0]:.2f}")
 
 

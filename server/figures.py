@@ -485,3 +485,91 @@ def stability_map_figure(stability_map, marker: Sequence[float] | None = None) -
         meta={"stable_cells": int(np.isfinite(stable).sum()), "cells": int(rho.size)},
     )
     return {"data": data, "layout": layout}
+
+
+BIFURCATION_LABELS = {
+    "fold": ("F", "fold (multiplier +1)", "#d62728", "diamond"),
+    "period_doubling": ("PD", "period doubling (multiplier -1)", "#9467bd", "square"),
+    "neimark_sacker": ("NS", "Neimark-Sacker (complex pair on |lambda| = 1)", "#ff7f0e", "circle"),
+    "symmetry_breaking": ("SB", "symmetry breaking (branch point)", "#17becf", "triangle-up"),
+    "branch_point": ("BP", "branch point (multiplier +1)", "#8c564b", "triangle-down"),
+}
+BRANCH_QUANTITIES = {"y": ("VLO height y (m)", None), "speed": ("mean speed (m/s)", None)}
+
+
+def _runs(stable: np.ndarray) -> list[tuple[int, int, bool]]:
+    """(start, end inclusive, stable) of each run of equal stability; runs share their ends."""
+    out = []
+    start = 0
+    for i in range(1, len(stable) + 1):
+        if i == len(stable) or stable[i] != stable[start]:
+            out.append((start, min(i, len(stable) - 1), bool(stable[start])))
+            start = i
+    return out
+
+
+def branch_diagram_figure(branches, quantity: str = "y", marker: float | None = None) -> dict:
+    """Bifurcation diagram of `walker_core.GaitBranch`es: VLO height y (or mean speed) against the
+    branch parameter; stable parts solid, unstable dashed (period-2 branches thinner, both VLO
+    heights of the orbit); bifurcations marked with their kind (F, PD, NS, SB, BP; hover for
+    the name, value and multipliers); `marker` (a parameter value) as a vertical line."""
+    if quantity not in BRANCH_QUANTITIES:
+        raise ValueError(f"quantity = {quantity!r}: use 'y' or 'speed'")
+    y_label = BRANCH_QUANTITIES[quantity][0]
+    data: list[dict] = []
+    parameter = branches[0].parameter if branches else "touchdown_angle"
+    unit = branches[0].unit if branches else "deg"
+    scale = 1000.0 if parameter == "stiffness" else 1.0
+    x_label = {"touchdown_angle": "touchdown angle (deg)", "stiffness": "stiffness (kN/m)",
+               "energy": "energy (J)"}[parameter]  # fmt: skip
+    shown = {True: False, False: False}
+    for n, b in enumerate(branches):
+        x = np.asarray(b.parameter_values, dtype=float) / scale
+        yv = b.states[:, 0] if quantity == "y" else np.asarray(b.speed, dtype=float)
+        colour = MASS_COLOUR if b.period == 1 else "#7f7f7f"
+        for start, end, stable in _runs(np.asarray(b.stable)):
+            sl = slice(start, end + 1)
+            data.append({
+                "type": "scatter", "mode": "lines", "x": x[sl], "y": yv[sl],
+                "line": {"color": colour, "width": 2.2 if b.period == 1 else 1.3,
+                         "dash": "solid" if stable else "dash"},
+                "name": "stable" if stable else "unstable",
+                "legendgroup": "stable" if stable else "unstable",
+                "showlegend": not shown[stable],
+                "hovertemplate": f"branch {n} (period {b.period})<br>{x_label} %{{x:.4f}}<br>"
+                f"{y_label} %{{y:.5f}}<extra>{'stable' if stable else 'unstable'}</extra>",
+            })  # fmt: skip
+            shown[stable] = True
+    kinds_shown = set()
+    for b in branches:
+        for bif in b.bifurcations:
+            short, name, colour, symbol = BIFURCATION_LABELS[bif.kind]
+            i = bif.index
+            yv = bif.state[0] if quantity == "y" else float(b.speed[i])
+            mults = ", ".join(f"{m.real:.4f}{m.imag:+.4f}i" for m in bif.multipliers)
+            data.append({
+                "type": "scatter", "mode": "markers+text", "x": [bif.parameter_value / scale],
+                "y": [yv], "text": [short], "textposition": "top center",
+                "marker": {"color": colour, "size": 10, "symbol": symbol,
+                           "line": {"color": "#000", "width": 1}},
+                "name": name, "legendgroup": bif.kind, "showlegend": bif.kind not in kinds_shown,
+                "hovertemplate": f"{name}<br>{x_label} {bif.parameter_value / scale:.8g}<br>"
+                f"multipliers {mults}<extra>period {b.period}</extra>",
+            })  # fmt: skip
+            kinds_shown.add(bif.kind)
+    layout = _base_layout(
+        "Gait branches: "
+        + ("VLO height" if quantity == "y" else "mean speed")
+        + f" against {x_label} (stable solid, unstable dashed)",
+        xaxis=_axis(x_label),
+        yaxis=_axis(y_label),
+        legend={"orientation": "h", "y": -0.18},
+    )
+    if marker is not None:
+        layout["shapes"] = [{
+            "type": "line", "xref": "x", "yref": "paper", "x0": float(marker) / scale,
+            "x1": float(marker) / scale, "y0": 0, "y1": 1,
+            "line": {"color": "#444", "width": 1, "dash": "dot"},
+        }]  # fmt: skip
+    layout["meta"] = {"parameter": parameter, "unit": unit, "quantity": quantity}
+    return {"data": data, "layout": layout}

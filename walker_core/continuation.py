@@ -870,3 +870,82 @@ def _correct_full(prob: _Problem, z0, row, target):
             return None, "not_converging", it, steps
         z = z + dz
     return prob.correct(z, row, target, None)
+
+
+MAX_DIAGRAM_BRANCHES = 24
+
+
+def branches_along(
+    params: WalkerParams,
+    parameter: str,
+    stop: tuple[float, float],
+    *,
+    samples: int = 21,
+    period_two: bool = True,
+    max_branches: int = MAX_DIAGRAM_BRANCHES,
+    max_points: int = 600,
+) -> tuple[GaitBranch, ...]:
+    """Every walking gait branch met along `parameter` in `stop` = (low, high), the other
+    parameters those of `params`: `find_gaits` at `samples` evenly spaced values seeds
+    `continue_gait` (a gait already on a branch found is not continued again); with
+    `period_two`, the period-2 branch of every period doubling and the branch born at every
+    symmetry-breaking point are added (`switch_branch`). At most `max_branches` branches of at
+    most `max_points` points each (each direction)."""
+    from .gaits import gait_rows  # here: gaits imports nothing from this module
+
+    parameter = _check_parameter(parameter)
+    if isinstance(samples, bool) or not isinstance(samples, int) or not 1 <= samples <= 101:
+        raise ValueError(f"samples = {samples!r} is out of range: need an integer 1..101")
+    lo, hi = (float(v) for v in stop)
+    base = params.replace(**{parameter: 0.5 * (lo + hi)})
+    lo, hi = _bounds(base, parameter, (lo, hi))
+    out: list[GaitBranch] = []
+    for value in np.linspace(lo, hi, samples + 2)[1:-1]:
+        p = params.replace(**{parameter: float(value)})
+        rows, _ = gait_rows(p)
+        for g in sorted(rows, key=lambda r: (r.spectral_radius, r.y, r.dy)):
+            if len(out) >= max_branches:
+                break
+            if any(_on_branch(b, float(value), (g.y, g.dy)) for b in out):
+                continue
+            try:
+                out.append(continue_gait(p, (g.y, g.dy), parameter, (lo, hi),
+                                         max_points=max_points))  # fmt: skip
+            except ValueError:
+                continue
+    if period_two:
+        for b in list(out):
+            for bif in b.bifurcations:
+                if len(out) >= max_branches:
+                    break
+                if bif.kind not in ("period_doubling", "symmetry_breaking"):
+                    continue
+                if bif.kind == "symmetry_breaking" and any(
+                    _on_branch(o, bif.parameter_value, bif.state, exclude=b) for o in out
+                ):
+                    continue  # the asymmetric branch is already there
+                try:
+                    out.append(switch_branch(b, bif, (lo, hi), max_points=max_points))
+                except ValueError:
+                    continue
+    return tuple(out)
+
+
+def _on_branch(branch: GaitBranch, value: float, state, exclude=None, tol: float = 1e-4) -> bool:
+    """True if `branch` passes through `state` at parameter `value` (linear interpolation
+    between its points), period-1 branches only."""
+    if branch is exclude or branch.period != 1:
+        return False
+    v = branch.parameter_values
+    s = np.asarray(state, dtype=float)
+    for i in range(len(v) - 1):
+        a, b = v[i], v[i + 1]
+        if (a - value) * (b - value) > 0:
+            continue
+        w = 0.0 if a == b else (value - a) / (b - a)
+        p = (1 - w) * branch.states[i] + w * branch.states[i + 1]
+        if np.linalg.norm(p - s) < max(
+            tol, 0.02 * np.linalg.norm(branch.states[i + 1] - branch.states[i])
+        ):
+            return True
+    return False
