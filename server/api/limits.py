@@ -33,6 +33,9 @@ MAX_ABS_SPEED = 1_000.0  # m/s (start dy)
 MAX_CONVERGENCE_DURATION = 300.0  # s of the default-start run checked for convergence
 
 # ----- stability maps -----
+MAX_BRANCH_SPAN_ANGLE = 30.0  # deg: the widest touchdown-angle range of POST /api/branches
+MAX_BRANCH_FACTOR_STIFFNESS = 4.0  # high / low of a stiffness range
+MAX_BRANCH_SPAN_ENERGY = 200.0  # J
 MAX_MAP_AXIS = 200  # cells along each axis: at most 200 x 200 = 40,000 cells
 MAX_MAP_JOBS = 2  # map jobs queued or running at once; more get 429
 MAX_FINISHED_MAPS = 32  # finished maps kept for reuse (least recently used dropped)

@@ -1,9 +1,11 @@
 """The REST API's contract: pydantic request and response models, one module per resource
-(`common`: parameters, start, errors, defaults; `simulate`; `gaits`; `maps`), with bounds, units,
-descriptions and examples on every field. Validation errors and the OpenAPI document both come
-from here; the routes in `server.api` only translate these to `walker_core` calls and back.
+(`common`: parameters, start, errors, defaults; `simulate`; `gaits`; `branches`; `maps`), with
+bounds, units, descriptions and examples on every field. Validation errors and the OpenAPI
+document both come from here; the routes in `server.api` only translate these to `walker_core`
+calls and back.
 """
 
+from .branches import BranchesRequest, BranchesResponse
 from .common import (
     ALLOWED,
     STRICT,
@@ -31,6 +33,8 @@ from .simulate import (
 
 __all__ = [
     "ALLOWED",
+    "BranchesRequest",
+    "BranchesResponse",
     "STRICT",
     "Complex",
     "ConvergenceOut",
