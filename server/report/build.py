@@ -17,7 +17,7 @@ import numpy as np
 import walker_core
 from walker_core import Trajectory, WalkerParams, simulate
 
-from ..figures import build_figures, stability_map_figure
+from ..figures import branch_diagram_figure, build_figures, stability_map_figure
 
 #: The assignment's own numbers (assignment.txt, "Results"), with where each comes from.
 ASSIGNMENT = {
@@ -54,7 +54,12 @@ CAPTIONS = {
     "run's last complete step).",
     "map": "Smallest spectral radius of the periodic walking gaits around the parameters (the "
     "star); green cells are stable (spectral radius < 1).",
+    "branches": "The walking gait branches along the touchdown angle at this stiffness and "
+    "energy (pseudo-arclength continuation): VLO height against the angle, stable solid, "
+    "unstable dashed, bifurcations marked (F fold, PD period doubling, NS Neimark-Sacker, SB "
+    "symmetry breaking); the dotted line is this run's angle.",
 }
+BRANCH_HALF_SPAN = 8.0  # deg either side of the touchdown angle in the branches figure
 
 
 @dataclass(frozen=True)
@@ -168,10 +173,12 @@ def build_report(
     sample_dt: float = 1e-3,
     map_size: int = 21,
     progress: Callable[[str], None] | None = None,
+    branches: bool = True,
 ) -> Report:
     """Simulate, find the gaits, map the neighbourhood, and build every figure.
 
     map_size: cells per side of the stability map (0 leaves the map out), at most MAX_MAP_SIZE.
+    branches: include the gait branches along the touchdown angle (+- 8 deg).
     Raises ValueError naming the field for out-of-range arguments.
     """
     if (
@@ -214,6 +221,16 @@ def build_report(
         figures["map"] = stability_map_figure(
             smap, marker=(params.touchdown_angle, params.stiffness / 1000.0)
         )
+    if branches:
+        t1 = time.perf_counter()
+        a = params.touchdown_angle
+        span = (max(1.0, a - BRANCH_HALF_SPAN), min(89.0, a + BRANCH_HALF_SPAN))
+        found = walker_core.continuation.branches_along(
+            params, "touchdown_angle", span, period_two=False
+        )
+        figures["branches"] = branch_diagram_figure(found, "y", marker=a)
+        say(f"{len(found)} gait branches along the touchdown angle "
+            f"({time.perf_counter() - t1:.1f} s)")  # fmt: skip
     timings["figures"] = time.perf_counter() - t0
 
     return Report(

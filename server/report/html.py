@@ -102,7 +102,7 @@ def _gaits_html(report: Report) -> str:
 def _figure_block(key: str, report: Report) -> str:
     short = min(SHORT_WINDOW, report.duration)
     caption = CAPTIONS[key].format(short=f"{short:g} s", full=f"{report.duration:g} s")
-    title = "Stability map" if key == "map" else f"Figure {key[3:]}"
+    title = {"map": "Stability map", "branches": "Gait branches"}.get(key, f"Figure {key[3:]}")
     return (
         f'<figure class="plot"><div class="plotly" id="plot-{key}" data-figure="{key}"></div>'
         f"<figcaption><b>{title}.</b> {html.escape(caption)}</figcaption></figure>"
@@ -156,7 +156,7 @@ def render_html(report: Report) -> str:
         f"--energy {p.energy:g} --mass {p.mass:g} --rest-length {p.rest_length:g} "
         f"--gravity {p.gravity:g} --duration {report.duration:g}"
     )
-    keys = [k for k in (*FIGURE_KEYS, "map") if k in report.figures]
+    keys = [k for k in (*FIGURE_KEYS, "map", "branches") if k in report.figures]
     figures = json_ready({k: report.figures[k] for k in keys}, compact=True)
     map_html = (
         _figure_block("map", report)
@@ -190,6 +190,11 @@ def render_html(report: Report) -> str:
         _gaits_html(report),
         "<h2>Stability map</h2>",
         map_html,
+        *(
+            ["<h2>Gait branches</h2>", _figure_block("branches", report)]
+            if "branches" in report.figures
+            else []
+        ),  # fmt: skip
         "<h2>The assignment's figures, rebuilt</h2>",
         *(_figure_block(k, report) for k in FIGURE_KEYS if k in report.figures),
         f'<script type="application/json" id="report-numbers">{script_json(numbers(report))}'
