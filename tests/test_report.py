@@ -113,7 +113,7 @@ def test_report_is_one_offline_html_file_with_every_figure_holding_data(assignme
     plotly_js = [s for s in parsed.inline_scripts if "plotly.js v" in s[:200]]
     assert len(plotly_js) == 1 and len(plotly_js[0]) > 1_000_000, "plotly.js must be inlined"
     figures = json.loads(parsed.json_blocks["report-figures"])
-    assert set(figures) == {*FIGURES, "map"}
+    assert set(figures) == {*FIGURES, "map", "branches"}
     assert sorted(parsed.figure_divs) == sorted(figures), "one div per figure"
     for key, fig in figures.items():
         assert fig["data"], f"{key} has no traces"
