@@ -909,10 +909,12 @@ def branches_along(
             if any(_on_branch(b, float(value), (g.y, g.dy)) for b in out):
                 continue
             try:
-                out.append(continue_gait(p, (g.y, g.dy), parameter, (lo, hi),
-                                         max_points=max_points))  # fmt: skip
+                b = continue_gait(p, (g.y, g.dy), parameter, (lo, hi), max_points=max_points)
             except ValueError:
                 continue
+            mid = len(b) // 2
+            if not any(_on_branch(o, float(b.parameter_values[mid]), b.states[mid]) for o in out):
+                out.append(b)  # (a branch cut short elsewhere may find itself again)
     if period_two:
         for b in list(out):
             for bif in b.bifurcations:
