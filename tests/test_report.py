@@ -195,7 +195,7 @@ def test_any_parameters_work(tmp_path):
     assert numbers["metrics"]["mean_speed"] == traj.metrics.mean_speed
     assert numbers["stability_map"] is None
     figures = json.loads(parsed.json_blocks["report-figures"])
-    assert set(figures) == set(FIGURES)
+    assert set(figures) == {*FIGURES, "branches"}
     assert "69 deg" in parsed.title
     gaits = walker_core.find_gaits(p)
     assert [g["spectral_radius"] for g in numbers["gaits"]] == [
@@ -209,7 +209,7 @@ def test_a_walker_that_falls_still_gets_a_report(tmp_path):
     traj = simulate(WalkerParams(touchdown_angle=80.0), duration=10.0)
     assert numbers["status"] == traj.status != "completed"
     figures = json.loads(parsed.json_blocks["report-figures"])
-    assert set(figures) == set(FIGURES)
+    assert set(figures) == {*FIGURES, "branches"}
 
 
 @pytest.mark.parametrize(
