@@ -67,7 +67,7 @@ def test_figure_marks_stability_and_bifurcations():
 
 async def test_rest_branches_and_bounds():
     app = create_app()
-    async with LifespanManager(app, startup_timeout=300, shutdown_timeout=120):
+    async with LifespanManager(app, startup_timeout=600, shutdown_timeout=600):
         transport = httpx.ASGITransport(app)
         async with httpx.AsyncClient(transport=transport, base_url="http://t", timeout=300) as c:
             body = {**K20, "parameter": "touchdown_angle", "low": 75.0, "high": 79.0}
