@@ -1,12 +1,13 @@
-"""Period-1 gaits, walking and running: fixed points of the return maps and their Floquet
+"""Periodic gaits, walking and running: fixed points of the return maps and their Floquet
 multipliers.
 
 `find_gaits(params)` runs the systematic walking search of `_gait_kernels.search_gaits`
-(symmetric scan on dy = 0, a grid of Newton seeds, forward iteration) on the VLO section, then
-for each fixed point computes the Jacobian of the return map by central differences at two step
-sizes combined by Richardson extrapolation, its two eigenvalues (the step-to-step Floquet
-multipliers), and the one-step trajectory; and the running search of `running.running_gait_rows`
-on the flight-apex section (1-D: one multiplier).
+(symmetric scan on dy = 0, a grid of Newton seeds, forward iteration) on the VLO section (on the
+step map, or on the two-step map for period 2, keeping the fixed points that are not period-1
+gaits, one per orbit), then for each fixed point computes the Jacobian of the (period-fold) map
+by central differences at two step sizes combined by Richardson extrapolation, its two
+eigenvalues (the Floquet multipliers), and the trajectory of one period; and the running search
+of `running.running_gait_rows` on the flight-apex section (1-D: one multiplier; period 1).
 """
 
 from __future__ import annotations
@@ -42,9 +43,30 @@ TRAJECTORY_DT = 1e-3  # s
 MAX_TRAJECTORY_SAMPLES = 20_000  # per gait trajectory (a longer step is sampled more coarsely)
 
 
+PERIODS = (1, 2)
+PERIOD1_DISTANCE = 1e-6  # a period-2 fixed point this close to its image is a period-1 gait
+
+
+@dataclass(frozen=True, slots=True)
+class GaitStep:
+    """One step of a periodic gait: the VLO state it starts from (y, dy, dx: m, m/s, m/s), its
+    duration (s), length (m, between the stance feet) and double-support time (s)."""
+
+    y: float
+    dy: float
+    dx: float
+    duration: float
+    length: float
+    double_support_time: float
+
+    def to_dict(self) -> dict:
+        return {name: getattr(self, name) for name in self.__slots__}
+
+
 @dataclass(frozen=True, slots=True)
 class GaitRow:
-    """The numbers of one periodic gait, without its trajectory (what the stability map keeps)."""
+    """The numbers of one periodic gait, without its trajectory (what the stability map keeps).
+    step_duration, step_length, double_support_time: totals over the period."""
 
     y: float
     dy: float
@@ -54,6 +76,8 @@ class GaitRow:
     double_support_time: float
     residual: float
     eigenvalues: tuple[complex, complex]
+    period: int = 1
+    steps: tuple[GaitStep, ...] = ()
 
     @property
     def spectral_radius(self) -> float:
@@ -66,24 +90,26 @@ GAIT_SELECTIONS = ("both", "walking", "running")
 
 @dataclass(frozen=True, slots=True)
 class PeriodicGait:
-    """A period-1 gait: `kind` "walking" (described at its vertical leg orientation (VLO) state)
-    or "running" (described at its flight apex).
+    """A periodic gait: `kind` "walking" (described at its vertical leg orientation (VLO) state)
+    or "running" (described at its flight apex), of `period` steps (walking: 1 or 2).
 
-    y, dy, dx: VLO state (walking) or flight-apex state (running, dy = 0) (m, m/s, m/s);
-    step_duration (s) and step_length (m, between consecutive stance feet) of one step (VLO to
-    VLO, or apex to apex); mean_speed = step_length / step_duration (m/s);
-    double_support_fraction of the step (0 for running); peak_vertical_force of a leg (body
-    weights, over the 1 ms samples of the step; of a running gait, over its stance sampled at
-    1 ms); eigenvalues: the Floquet multipliers of the
-    step-to-step map, largest modulus first (two for walking, one real one for running: the
+    y, dy, dx: VLO state (walking; period 2: of the first step, the higher VLO) or flight-apex
+    state (running, dy = 0) (m, m/s, m/s); step_duration (s) and step_length (m, between
+    consecutive stance feet) of one step (VLO to VLO, or apex to apex; period 2: the mean over
+    the two); mean_speed = step_length / step_duration (m/s); double_support_fraction of the step
+    (0 for running); peak_vertical_force of a leg (body weights, over the 1 ms samples of the
+    period); eigenvalues: the Floquet multipliers of the step-to-step map (of the two-step map
+    for period 2), largest modulus first (two for walking, one real one for running: the
     running map is 1-D at fixed energy); spectral_radius = max |eigenvalue|; stable =
     spectral_radius < 1; symmetric: the step is time-reversal symmetric (walking: |dy| < 1e-8
-    at VLO; running: take-off angle = touchdown angle within 1e-7 rad); residual = |P(s) - s| at
-    the fixed point; trajectory: one step, sampled at 1 ms (at its two ends if the step is
-    shorter; at most 20,000 samples: a step longer than 20 s, e.g. a long flight at low
-    gravity, is sampled more coarsely). duty_factor: the fraction of a stride (two steps) each
-    foot is on the ground (walking 0.5 + double_support_fraction / 2; running < 0.5);
-    flight_fraction: fraction of the step with both legs off the ground (0 for walking).
+    at VLO, at every VLO of the period; running: take-off angle = touchdown angle within 1e-7
+    rad); residual = |P^period(s) - s| at the fixed point; trajectory: one period, sampled at
+    1 ms (at its two ends if shorter; at most 20,000 samples: a period longer than 20 s, e.g. a
+    long flight at low gravity, is sampled more coarsely). duty_factor: the fraction of a stride
+    (two steps) each foot is on the ground (walking 0.5 + double_support_fraction / 2; running
+    < 0.5); flight_fraction: fraction of the step with both legs off the ground (0 for walking).
+    period; steps: each walking step of the period (`GaitStep`: its start state, duration,
+    length; empty for running).
     """
 
     params: WalkerParams
@@ -104,6 +130,8 @@ class PeriodicGait:
     kind: str = "walking"
     duty_factor: float = math.nan
     flight_fraction: float = 0.0
+    period: int = 1
+    steps: tuple[GaitStep, ...] = ()
 
     @property
     def start(self) -> StartState:
@@ -133,6 +161,8 @@ class PeriodicGait:
             "stable": self.stable,
             "symmetric": self.symmetric,
             "residual": self.residual,
+            "period": self.period,
+            "steps": [st.to_dict() for st in self.steps],
         }
         if include_trajectory:
             out["trajectory"] = self.trajectory.to_dict()
@@ -204,41 +234,84 @@ def section_multipliers(
     return eigenvalues_of(jac)
 
 
-def gait_rows(params: WalkerParams, rtol: float = RTOL) -> tuple[list[GaitRow], np.ndarray]:
+def gait_rows(
+    params: WalkerParams, rtol: float = RTOL, period: int = 1
+) -> tuple[list[GaitRow], np.ndarray]:
     """The periodic gaits' numbers at `params` (unsorted) and the search statistics
     [step-map calls outside Newton, seed steps with flight, valid seed steps, walking seed steps].
 
-    The search runs on the dynamically similar walker of `scaled_problem`.
+    The search runs on the dynamically similar walker of `scaled_problem`, on the step map
+    (period 1) or the two-step map (period 2: fixed points that are not period-1 gaits, one per
+    orbit, its higher VLO first).
     """
     similar, length, time = scaled_problem(params)
     speed = length / time
     par = similar.as_array()
+    kernels = gk.compiled if period == 1 else gk.compiled_period2
     found = np.zeros((gk.MAX_GAITS, gk.N_COLS))
     stats = np.zeros(4)
-    n = gk.search_gaits_c(
+    n = kernels.search_gaits(
         par, similar.energy, N_COARSE, N_FINE, N_SYMMETRIC, SETTLE_STEPS,
         rtol, rtol, SEED_RTOL, RESIDUAL_TOLERANCE, found, stats,
     )  # fmt: skip
     rows = []
     jac = np.empty((2, 2))
+    kept: list[tuple[float, float]] = []
     for i in range(n):
         y, dy = found[i, gk.COL_Y], found[i, gk.COL_DY]
-        if not gk.jacobian_c(par, similar.energy, y, dy, JACOBIAN_STEP, rtol, rtol,
-                             jac):  # fmt: skip
+        steps = _steps_of(par, similar.energy, y, dy, period, rtol)
+        if steps is None:
+            continue
+        if period > 1:
+            if math.hypot(steps[1].y - y, steps[1].dy - dy) < PERIOD1_DISTANCE:
+                continue  # a period-1 gait
+            first = max(range(period), key=lambda q: steps[q].y)
+            steps = steps[first:] + steps[:first]
+            y, dy = steps[0].y, steps[0].dy
+            if any(math.hypot(y - a, dy - b) < 1e-7 for a, b in kept):
+                continue  # the other phase of an orbit already kept
+        if not kernels.jacobian(par, similar.energy, y, dy, JACOBIAN_STEP, rtol, rtol, jac):
             continue  # on the edge of the walking region: its stability is not defined
+        kept.append((y, dy))
+        scaled_steps = tuple(
+            GaitStep(
+                y=st.y * length,
+                dy=st.dy * speed,
+                dx=st.dx * speed,
+                duration=st.duration * time,
+                length=st.length * length,
+                double_support_time=st.double_support_time * time,
+            )  # fmt: skip
+            for st in steps
+        )
         rows.append(
             GaitRow(
                 y=float(y * length),
                 dy=float(dy * speed),
-                dx=float(found[i, gk.COL_DX] * speed),
-                step_duration=float(found[i, gk.COL_DURATION] * time),
-                step_length=float(found[i, gk.COL_LENGTH] * length),
-                double_support_time=float(found[i, gk.COL_DOUBLE] * time),
+                dx=scaled_steps[0].dx,
+                step_duration=sum(st.duration for st in scaled_steps),
+                step_length=sum(st.length for st in scaled_steps),
+                double_support_time=sum(st.double_support_time for st in scaled_steps),
                 residual=float(found[i, gk.COL_RESIDUAL] * length),
                 eigenvalues=eigenvalues_of(jac),
+                period=period,
+                steps=scaled_steps,
             )  # fmt: skip
         )
     return rows, stats
+
+
+def _steps_of(par, energy, y, dy, period, rtol) -> list[GaitStep] | None:
+    """The `period` steps from (y, dy) (None if one is not a walking step)."""
+    out = []
+    for _ in range(period):
+        o, y1, dy1, dx1, t, length, _, double = gk.vlo_step(par, energy, y, dy, rtol, rtol)
+        if o != gk.OK:
+            return None
+        dx0 = math.sqrt(max(gk.speed_squared(par, energy, 0.0, y, dy), 0.0))
+        out.append(GaitStep(float(y), float(dy), dx0, float(t), float(length), float(double)))
+        y, dy = y1, dy1
+    return out
 
 
 def _gait_from_row(params: WalkerParams, row: GaitRow) -> PeriodicGait:
@@ -248,14 +321,17 @@ def _gait_from_row(params: WalkerParams, row: GaitRow) -> PeriodicGait:
     bw = params.body_weight
     peak = max(float(np.max(leg.force_y)) for leg in traj.legs) / bw
     radius = row.spectral_radius
+    k = row.period
     return PeriodicGait(
-        params=params, y=row.y, dy=row.dy, dx=row.dx, step_duration=row.step_duration,
-        step_length=row.step_length, mean_speed=row.step_length / row.step_duration,
+        params=params, y=row.y, dy=row.dy, dx=row.dx, step_duration=row.step_duration / k,
+        step_length=row.step_length / k, mean_speed=row.step_length / row.step_duration,
         double_support_fraction=row.double_support_time / row.step_duration,
         peak_vertical_force=peak, eigenvalues=row.eigenvalues, spectral_radius=radius,
-        stable=bool(radius < 1.0), symmetric=bool(abs(row.dy) < SYMMETRIC_TOLERANCE),
+        stable=bool(radius < 1.0),
+        symmetric=bool(all(abs(st.dy) < SYMMETRIC_TOLERANCE for st in row.steps)),
         residual=row.residual, trajectory=traj, kind="walking",
         duty_factor=0.5 + 0.5 * row.double_support_time / row.step_duration, flight_fraction=0.0,
+        period=k, steps=row.steps,
     )  # fmt: skip
 
 
@@ -297,10 +373,12 @@ def _running_gait_from_row(params: WalkerParams, row: RunningGaitRow) -> Periodi
     )  # fmt: skip
 
 
-def find_gaits(params: WalkerParams, kind: str = "both") -> Gaits:
-    """Every period-1 gait the searches find at `params`: kind "both" (default), "walking" or
-    "running". Walking gaits come first, then running gaits, each most stable first. A `Gaits`:
-    a list of PeriodicGait that also knows `params` and shows itself as a table.
+def find_gaits(params: WalkerParams, kind: str = "both", period: int = 1) -> Gaits:
+    """Every period-`period` gait the searches find at `params`: kind "both" (default),
+    "walking" or "running". Walking gaits come first, then running gaits, each most stable
+    first. period 2 (walking only): fixed points of the two-step map that are not period-1
+    gaits, one per orbit. A `Gaits`: a list of PeriodicGait that also knows `params` and shows
+    itself as a table.
 
     See the README ("Gait analysis and stability maps") for the search regions and what they can
     miss. An empty list means no periodic gait of the asked kind was found.
@@ -309,12 +387,16 @@ def find_gaits(params: WalkerParams, kind: str = "both") -> Gaits:
         raise ValueError(f"params must be a WalkerParams, got {type(params).__name__}")
     if kind not in GAIT_SELECTIONS:
         raise ValueError(f"kind = {kind!r} is not known: use one of {', '.join(GAIT_SELECTIONS)}")
+    if isinstance(period, bool) or period not in PERIODS:
+        raise ValueError(f"period = {period!r} is out of range: need 1 or 2")
+    if period == 2 and kind == "running":
+        raise ValueError("period = 2 is searched for walking gaits only: use kind='walking'")
     out: list[PeriodicGait] = []
     if kind in ("both", "walking"):
-        rows, _ = gait_rows(params)
+        rows, _ = gait_rows(params, period=period)
         rows.sort(key=lambda r: (r.spectral_radius, r.y, r.dy))
         out += [_gait_from_row(params, r) for r in rows]
-    if kind in ("both", "running"):
+    if kind in ("both", "running") and period == 1:
         running, _ = running_gait_rows(params)
         running.sort(key=lambda r: (r.spectral_radius, r.y))
         out += [_running_gait_from_row(params, r) for r in running]

@@ -1,11 +1,15 @@
 """Stability maps: the periodic-gait search over a grid of two parameters (`stability_map`,
 `stability_map_energy`, `StabilityMap`).
 
-Each cell runs the searches of `find_gaits` without trajectories: `analyse_walking_cell`
-(`gaits.gait_rows`) and `analyse_running_cell` (`running.running_gait_rows`), as asked by
-`gaits` ("walking", "running" or "both"). Cells are computed in parallel (a process pool by
-default, any `concurrent.futures.Executor`, or a `dask.distributed.Client`), with a progress
-callback and cancellation.
+The kinds searched are asked by `gaits` ("walking", "running" or "both"). The walking gaits of
+the cells come from `gait_grid.walking_gaits_on_grid`: the full search of `find_gaits` on a
+sparse lattice of cells and where branches end between neighbours, and the gaits followed from
+cell to cell (a neighbour's gaits are seeds, then Newton) everywhere. The running gaits are the
+complete 1-D search of `find_gaits` in every cell (`analyse_running_cell`). Both run as tasks in
+parallel (a process pool by default, any `concurrent.futures.Executor`, or a
+`dask.distributed.Client`) through `_parallel.run_chunks`, with a progress callback and
+cancellation; the result is the same cell for cell with any executor and chunking.
+`analyse_cell` is the per-cell search of `find_gaits` (what a cell is compared with in tests).
 
 Classification of a cell (index into `CLASSIFICATIONS`), over the searched kinds:
 - stable_walking: a stable walking gait (spectral radius < 1), no stable running gait;
@@ -17,9 +21,11 @@ Classification of a cell (index into `CLASSIFICATIONS`), over the searched kinds
 
 from __future__ import annotations
 
+import concurrent.futures as cf
 import io
 import json
 import math
+import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import partial
@@ -30,7 +36,14 @@ import numpy as np
 
 from . import _display, _tables
 from ._export import save_by_extension
-from ._parallel import MapCancelled, check_options, run_chunks  # noqa: F401 (MapCancelled: API)
+from ._parallel import (  # noqa: F401 (MapCancelled: API)
+    MapCancelled,
+    check_options,
+    pool_context,
+    run_chunks,
+    worker_init,
+)
+from .gait_grid import walking_gaits_on_grid, warm_up
 from .gaits import GAIT_SELECTIONS, gait_rows
 from .params import WalkerParams, check_finite
 from .running import running_gait_rows
@@ -237,17 +250,20 @@ def analyse_cell(params: WalkerParams, gaits: str = "both") -> tuple[KindStats, 
     return walking, running, classify(walking, running)
 
 
-def _run_chunk(
-    base: dict, names: tuple[str, str], cells: list[tuple[int, float, float]], gaits: str = "both"
-):
-    """Worker: analyse the cells [(flat index, x value, y value)] -> [(index, walking stats,
-    running stats, classification)]."""
+def _running_chunk(base: dict, names: tuple[str, str], cells: list[tuple[int, float, float]]):
+    """Worker: the running gaits of the cells [(flat index, x value, y value)] -> [(index,
+    running stats)]."""
     template = WalkerParams(**base)
-    out = []
-    for flat, xv, yv in cells:
-        params = template.replace(**{names[0]: xv, names[1]: yv})
-        out.append((flat, *analyse_cell(params, gaits)))
-    return out
+    return [
+        (flat, analyse_running_cell(template.replace(**{names[0]: xv, names[1]: yv})))
+        for flat, xv, yv in cells
+    ]
+
+
+def _indexed(task: Callable, item: tuple[int, tuple]) -> tuple[int, Any]:
+    """Worker: (k, task(*args)) of one (k, args) item (keeps the order of a batch)."""
+    k, args = item
+    return k, task(*args)
 
 
 # ----- grid validation -------------------------------------------------------------------------
@@ -292,43 +308,102 @@ def _grid(
 # ----- driving the executor --------------------------------------------------------------------
 
 
+N_STAGES = 8  # task batches of `gait_grid.walking_gaits_on_grid` (for the progress fraction)
+WALKING_SHARE = 0.85  # of the progress bar when both kinds are searched (walking costs most)
+
+
 def _compute(
     base: WalkerParams, x_name: str, y_name: str, xs: np.ndarray, ys: np.ndarray,
     executor, workers, progress, cancel, gaits: str = "both",
 ) -> dict[str, np.ndarray]:  # fmt: skip
     nx, ny = len(xs), len(ys)
     total = nx * ny
-    cells = [(i * nx + j, float(xs[j]), float(ys[i])) for i in range(ny) for j in range(nx)]
-    chunks = [cells[k : k + CHUNK_CELLS] for k in range(0, total, CHUNK_CELLS)]
     base_dict = {
         "touchdown_angle": base.touchdown_angle, "stiffness": base.stiffness,
         "energy": base.energy, "mass": base.mass, "rest_length": base.rest_length,
         "gravity": base.gravity,
     }  # fmt: skip
     names = (x_name, y_name)
+    walking = gaits in ("both", "walking")
+    running = gaits in ("both", "running")
+    share = WALKING_SHARE if walking and running else 1.0
+    walking_stats = [[NO_GAITS] * nx for _ in range(ny)]
+    running_stats = [[NO_GAITS] * nx for _ in range(ny)]
+    if progress is not None:
+        progress(0, total)
+
+    def scaled(start: float, width: float):
+        def report(done: int, n: int) -> None:
+            if progress is not None:
+                progress(min(total - 1, int(total * (start + width * done / max(n, 1)))), total)
+
+        return report
+
+    own = executor is None
+    if own:
+        n_workers = max(1, min(int(workers or os.cpu_count() or 1), max(nx, ny)))
+        context = pool_context()
+        if context.get_start_method() == "fork":
+            warm_up()  # compile (or load) the kernels once; the workers inherit them
+            analyse_running_cell(base)
+        executor = cf.ProcessPoolExecutor(
+            max_workers=n_workers, mp_context=context, initializer=worker_init
+        )
+    try:
+        if walking:
+            stage = [0]
+
+            def run(task, args: list) -> list:
+                """One batch of gait_grid tasks, results in order."""
+                out: list = [None] * len(args)
+
+                def keep(result) -> None:
+                    k, value = result
+                    out[k] = value
+
+                width = share / N_STAGES
+                start = min(stage[0], N_STAGES - 1) * width
+                run_chunks(partial(_indexed, task), list(enumerate(args)), executor=executor,
+                           progress=scaled(start, width), cancel=cancel, on_result=keep,
+                           size=lambda _: 1, what="stability map")  # fmt: skip
+                stage[0] += 1
+                return out
+
+            grid = walking_gaits_on_grid(base_dict, names, xs, ys, run, chunk_cells=CHUNK_CELLS)
+            walking_stats = [[_kind_stats(grid.rows[i][j]) for j in range(nx)] for i in range(ny)]
+        if running:
+            cells = [(i * nx + j, float(xs[j]), float(ys[i])) for i in range(ny) for j in range(nx)]
+            chunks = [cells[k : k + CHUNK_CELLS] for k in range(0, total, CHUNK_CELLS)]
+
+            def store(chunk_result) -> None:
+                for flat, stats in chunk_result:
+                    running_stats[flat // nx][flat % nx] = stats
+
+            run_chunks(partial(_running_chunk, base_dict, names), chunks, executor=executor,
+                       progress=scaled(1.0 - share if walking else 0.0, 1.0 - share if walking
+                                       else 1.0),
+                       cancel=cancel, on_result=store, what="stability map")  # fmt: skip
+    finally:
+        if own:
+            executor.shutdown(wait=True, cancel_futures=True)
     kind_fields = (
         ("spectral_radius", "n_gaits", "n_stable", "stable_speed", "stable_step_duration"),
         ("running_spectral_radius", "n_running", "n_stable_running", "running_speed",
          "running_step_duration"),
     )  # fmt: skip
     results: dict[str, np.ndarray] = {}
-    for fields in kind_fields:
-        for name in fields:
-            counts = name.startswith("n_")
-            results[name] = np.zeros(total, np.int16) if counts else np.full(total, np.nan)
-    results["classification"] = np.zeros(total, dtype=np.int8)
-
-    def store(chunk_result) -> None:
-        for flat, walking, running, cls in chunk_result:
-            for fields, stats in zip(kind_fields, (walking, running), strict=True):
-                for name, value in zip(fields, stats, strict=True):
-                    results[name][flat] = value
-            results["classification"][flat] = cls
-
-    run_chunks(partial(_run_chunk, base_dict, names, gaits=gaits), chunks, executor=executor,
-               workers=workers, progress=progress, cancel=cancel, on_result=store,
-               warm_up=lambda: analyse_cell(base, gaits), what="stability map")  # fmt: skip
-    return {k: v.reshape(ny, nx) for k, v in results.items()}
+    for fields, stats in zip(kind_fields, (walking_stats, running_stats), strict=True):
+        for k, name in enumerate(fields):
+            dtype = np.int16 if name.startswith("n_") else float
+            results[name] = np.array([[cell[k] for cell in row] for row in stats], dtype=dtype)
+    results["classification"] = np.array(
+        [[classify(w, r) for w, r in zip(wrow, rrow, strict=True)]
+         for wrow, rrow in zip(walking_stats, running_stats, strict=True)],
+        dtype=np.int8,
+    )  # fmt: skip
+    if progress is not None:
+        progress(total, total)
+    return results
 
 
 def _map(

@@ -44,6 +44,9 @@ ROBUSTNESS_CACHE_ENTRIES = 64  # answers of POST /api/robustness kept
 MAX_CONVERGENCE_DURATION = 300.0  # s of the default-start run checked for convergence
 
 # ----- stability maps -----
+MAX_BRANCH_SPAN_ANGLE = 30.0  # deg: the widest touchdown-angle range of POST /api/branches
+MAX_BRANCH_FACTOR_STIFFNESS = 4.0  # high / low of a stiffness range
+MAX_BRANCH_SPAN_ENERGY = 200.0  # J
 MAX_MAP_AXIS = 200  # cells along each axis: at most 200 x 200 = 40,000 cells
 MAX_ROBUSTNESS_MAP_AXIS = 100  # cells along each axis of a robustness map (kind 'robustness')
 MAX_MAP_JOBS = 2  # map jobs queued or running at once; more get 429

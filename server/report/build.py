@@ -17,7 +17,12 @@ import numpy as np
 import walker_core
 from walker_core import Trajectory, WalkerParams, simulate
 
-from ..figures import build_figures, robustness_map_figure, stability_map_figure
+from ..figures import (
+    branch_diagram_figure,
+    build_figures,
+    robustness_map_figure,
+    stability_map_figure,
+)
 
 #: The assignment's own numbers (assignment.txt, "Results"), with where each comes from.
 ASSIGNMENT = {
@@ -59,10 +64,15 @@ CAPTIONS = {
     "are crossed.",
     "rmap": "Largest step down survived (60 s of walking) by the most stable walking gait around "
     "the parameters (the star); empty cells have no stable walking gait.",
+    "branches": "The walking gait branches along the touchdown angle at this stiffness and "
+    "energy (pseudo-arclength continuation): VLO height against the angle, stable solid, "
+    "unstable dashed, bifurcations marked (F fold, PD period doubling, NS Neimark-Sacker, SB "
+    "symmetry breaking); the dotted line is this run's angle.",
 }
 #: the robustness experiments of the report, on the most stable gait
 ROBUSTNESS_EXPERIMENTS = ("step_down", "step_up", "push_forward", "push_backward", "push_up",
                           "push_down")  # fmt: skip
+BRANCH_HALF_SPAN = 8.0  # deg either side of the touchdown angle in the branches figure
 
 
 @dataclass(frozen=True)
@@ -180,6 +190,7 @@ def build_report(
     progress: Callable[[str], None] | None = None,
     robustness: bool = True,
     robustness_map_size: int | None = None,
+    branches: bool = True,
 ) -> Report:
     """Simulate, find the gaits, map the neighbourhood, and build every figure.
 
@@ -187,6 +198,7 @@ def build_report(
     robustness: the step / push limits of the most stable gait; robustness_map_size: cells per
     side of the robustness map over the same window (0 leaves it out; default: min(11,
     map_size), so no map at all with map_size 0).
+    branches: include the gait branches along the touchdown angle (+- 8 deg).
     Raises ValueError naming the field for out-of-range arguments.
     """
     if (
@@ -262,6 +274,16 @@ def build_report(
         figures["rmap"] = robustness_map_figure(
             rmap, marker=(params.touchdown_angle, params.stiffness / 1000.0)
         )
+    if branches:
+        t1 = time.perf_counter()
+        a = params.touchdown_angle
+        span = (max(1.0, a - BRANCH_HALF_SPAN), min(89.0, a + BRANCH_HALF_SPAN))
+        found = walker_core.continuation.branches_along(
+            params, "touchdown_angle", span, period_two=False
+        )
+        figures["branches"] = branch_diagram_figure(found, "y", marker=a)
+        say(f"{len(found)} gait branches along the touchdown angle "
+            f"({time.perf_counter() - t1:.1f} s)")  # fmt: skip
     timings["figures"] = time.perf_counter() - t0
 
     return Report(

@@ -173,7 +173,9 @@ def running_section(report: Report) -> str:
 def _figure_block(key: str, report: Report) -> str:
     short = min(SHORT_WINDOW, report.duration)
     caption = CAPTIONS[key].format(short=f"{short:g} s", full=f"{report.duration:g} s")
-    title = {"map": "Stability map", "rmap": "Robustness map"}.get(key, f"Figure {key[3:]}")
+    title = {"map": "Stability map", "rmap": "Robustness map", "branches": "Gait branches"}.get(
+        key, f"Figure {key[3:]}"
+    )
     return (
         f'<figure class="plot"><div class="plotly" id="plot-{key}" data-figure="{key}"></div>'
         f"<figcaption><b>{title}.</b> {html.escape(caption)}</figcaption></figure>"
@@ -227,7 +229,7 @@ def render_html(report: Report) -> str:
         f"--energy {p.energy:g} --mass {p.mass:g} --rest-length {p.rest_length:g} "
         f"--gravity {p.gravity:g} --duration {report.duration:g}"
     )
-    keys = [k for k in (*FIGURE_KEYS, "map", "rmap") if k in report.figures]
+    keys = [k for k in (*FIGURE_KEYS, "map", "rmap", "branches") if k in report.figures]
     figures = json_ready({k: report.figures[k] for k in keys}, compact=True)
     map_html = (
         _figure_block("map", report)
@@ -265,6 +267,11 @@ def render_html(report: Report) -> str:
         "<h2>Robustness: steps and pushes</h2>",
         _robustness_html(report),
         _figure_block("rmap", report) if "rmap" in report.figures else "",
+        *(
+            ["<h2>Gait branches</h2>", _figure_block("branches", report)]
+            if "branches" in report.figures
+            else []
+        ),  # fmt: skip
         "<h2>The assignment's figures, rebuilt</h2>",
         *(_figure_block(k, report) for k in FIGURE_KEYS if k in report.figures),
         f'<script type="application/json" id="report-numbers">{script_json(numbers(report))}'
