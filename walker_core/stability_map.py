@@ -332,10 +332,16 @@ def _compute(
     if progress is not None:
         progress(0, total)
 
+    reported = [0]
+
     def scaled(start: float, width: float):
+        """progress of one part (a share `width` of the bar from `start`), never going back."""
+
         def report(done: int, n: int) -> None:
             if progress is not None:
-                progress(min(total - 1, int(total * (start + width * done / max(n, 1)))), total)
+                value = min(total - 1, int(total * (start + width * done / max(n, 1))))
+                reported[0] = max(reported[0], value)
+                progress(reported[0], total)
 
         return report
 
