@@ -67,8 +67,9 @@ def _field_error(err: dict[str, Any]) -> dict[str, str]:
     if kind == "json_invalid":
         ctx = err.get("ctx") or {}
         where = f" at position {loc[-1]}" if loc else ""
+        detail = ctx.get("error", msg)
         return {"field": "", "type": kind,
-                "message": f"request body: malformed JSON{where}: {ctx.get('error', msg)}"}  # fmt: skip
+                "message": f"request body: malformed JSON{where}: {detail}"}  # fmt: skip
     msg = msg.removeprefix("Value error, ")
     field = ".".join(loc)
     if not field and kind in ("model_attributes_type", "dict_type", "model_type"):

@@ -23,7 +23,7 @@ router = APIRouter(prefix="/api", default_response_class=ORJSONResponse)
 def run_robustness(req: RobustnessRequest) -> dict[str, Any]:
     """find_gaits, then each requested experiment on gaits[gait_index]."""
     params = WalkerParams(**req.params_dict())
-    gaits = walker_core.find_gaits(params)
+    gaits = walker_core.find_gaits(params, "walking")
     out: dict[str, Any] = {"params": asdict(params), "gait_index": req.gait_index, "gait": None,
                            "reason": None, "results": {}}  # fmt: skip
     if req.gait_index >= len(gaits):

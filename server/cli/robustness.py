@@ -26,7 +26,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )  # fmt: skip
     add_param_arguments(p)
     p.add_argument("--gait", type=int, default=0, metavar="I",
-                   help="which gait (index in `walker gaits`, 0: the most stable)")  # fmt: skip
+                   help="which walking gait (0: the most stable)")  # fmt: skip
     p.add_argument(
         "--roughness", type=float, action="append", default=None, metavar="M",
         help="rough-ground survival at this roughness (standard deviation of the block heights, "
@@ -51,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
     params = params_from(args)
     if args.grounds < 0 or args.grounds > 10_000:
         raise CommandError(f"--grounds = {args.grounds} is out of range: need 0 <= N <= 10000")
-    gaits = find_gaits(params)
+    gaits = find_gaits(params, "walking")
     if not 0 <= args.gait < max(1, len(gaits)) or not gaits:
         raise CommandError(f"--gait = {args.gait}: there are {len(gaits)} periodic walking gaits "
                            "at these parameters (see `walker gaits`)")  # fmt: skip
