@@ -68,17 +68,23 @@ def _check_trajectory(traj) -> None:
         raise ValueError(f"traj must be a walker_core.Trajectory, got {type(traj).__name__}")
 
 
-def report_figures(params=None, duration: float = 100.0, map_size: int = 0) -> dict:
+def report_figures(
+    params=None, duration: float = 100.0, map_size: int = 0, robustness_map_size: int = 0
+) -> dict:
     """The figures of `walker report` as plotly Figures: Figures 3-9 of a `duration` s run, with
     Figures 3, 5 and 6 over its first 10 s as in the assignment, and "map" (a map_size x
-    map_size stability map around the parameters) when map_size > 0. params: a WalkerParams
-    (default: the assignment's). Built by `server.report.build_report`, the report's own code."""
+    map_size stability map around the parameters) when map_size > 0, and "rmap" (the report's
+    robustness map, robustness_map_size cells a side; slow: a step-down experiment per cell)
+    when robustness_map_size > 0. params: a WalkerParams (default: the assignment's). Built by
+    `server.report.build_report`, the report's own code (its robustness experiments are left
+    out: they are numbers, not figures)."""
     from walker_core import WalkerParams
 
     from .report import build_report
 
     params = WalkerParams() if params is None else params
-    report = build_report(params, duration=duration, map_size=map_size)
+    report = build_report(params, duration=duration, map_size=map_size, robustness=False,
+                          robustness_map_size=robustness_map_size)  # fmt: skip
     return {key: as_plotly(fig, HEIGHTS.get(key, DEFAULT_HEIGHT))
             for key, fig in report.figures.items()}  # fmt: skip
 
