@@ -1,14 +1,19 @@
 """Dashboard benchmarks (not tests): slider-to-panels latency in headless Chromium, and the 3D
 frame rate each of 20 simultaneous sessions receives.
 
-    .venv/bin/python benchmarks/bench_dashboard.py [--moves 40] [--sessions 20] [--seconds 5]
+    .venv/bin/python benchmarks/bench_dashboard.py [--steps 16] [--gap 0.6] [--sessions 20]
+        [--seconds 5] [--latency-only]
 
-Starts `walker serve` on a free loopback port in a subprocess. Latency: time
-from a slider's input event to the page having redrawn every panel with the answer (debounce
-included), measured in the page with performance.now(). Frames: each session is a Python
-websocket client speaking viser's protocol through the same-origin relay (`/viser/ws/{id}`), with
-its control websocket open and a 10 s run loaded; it counts the scene messages it receives.
-Targets (issue 5): latency p95 <= 150 ms; every session >= 30 frames/s.
+Starts `walker serve` on a free loopback port in a subprocess. Latency: headless Debian
+Chromium (software WebGL), a 1440 x 900 page, the stiffness slider focused and stepped with the
+arrow keys (`--steps` presses, `--gap` s apart); each step is timed in the page from the key
+event's timestamp to `walkerDashboard.rendered` advancing (the readout and the panels on screen
+drawn with the answer; debounce included), once with the 3D scene playing and once paused.
+Frames: each session is a Python websocket client speaking viser's protocol through the
+same-origin relay (`/viser/ws/{id}`), with its control websocket open and a 10 s run loaded; it
+counts the scene messages it receives.
+Targets (issue 12): latency p95 <= 250 ms playing, <= 120 ms paused; (issue 5) every session
+>= 30 frames/s.
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 CHROMIUM = "/usr/bin/chromium"
+VIEWPORT = (1440, 900)
 ARGS = [
     "--headless",
     "--no-sandbox",
@@ -61,7 +67,7 @@ def start_server(port: int) -> subprocess.Popen:
         ],
         cwd=ROOT,
     )
-    for _ in range(300):
+    for _ in range(1200):  # a cold numba cache on a loaded machine takes a minute or more
         try:
             urllib.request.urlopen(f"http://127.0.0.1:{port}/api/health", timeout=1)
             return proc
@@ -76,42 +82,77 @@ def percentile(values: list[float], q: float) -> float:
     return values[min(len(values) - 1, int(round(q / 100 * (len(values) - 1))))]
 
 
-def bench_latency(base: str, moves: int) -> list[float]:
+# Installed in the page before the steps: records the time of every key press on the stiffness
+# slider (the event's own timestamp, so the time the event waited for a busy main thread counts)
+# and of every advance of `walkerDashboard.rendered` (a setter on the page's state object).
+_PROBE = """() => {
+  const b = (window.__bench = { presses: [], rendered: [] });
+  document.getElementById('stiffness-range').addEventListener(
+    'keydown', (e) => b.presses.push(e.timeStamp), { capture: true });
+  let value = walkerDashboard.rendered;
+  Object.defineProperty(walkerDashboard, 'rendered', {
+    get: () => value,
+    set: (v) => {
+      value = v;
+      b.rendered.push([v, performance.now(), { ...walkerDashboard.timing }]);
+    },
+  });
+}"""
+
+
+def bench_latency(base: str, steps: int, playing: bool, gap: float) -> tuple[list, list]:
+    """Key presses on the stiffness slider -> `walkerDashboard.rendered` advancing, in ms.
+
+    Returns the latencies and the page's own timing ({request_ms, render_ms}) of each step."""
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
-        page = browser.new_page(viewport={"width": 1500, "height": 1100})
+        page = browser.new_page(viewport={"width": VIEWPORT[0], "height": VIEWPORT[1]})
         page.goto(base + "/")
         page.wait_for_function("walkerDashboard.rendered >= 1", timeout=60_000)
-        time.sleep(1.0)
-        out = []
-        for k in range(moves):
-            name, value = [
-                ("touchdown_angle", 66 + (k % 5)),
-                ("stiffness", 9 + (k % 7)),
-                ("energy", 805 + (k % 9)),
-            ][k % 3]
-            ms = page.evaluate(
-                """([name, value]) => new Promise((resolve) => {
-                    const start = performance.now();
-                    const before = walkerDashboard.seq;
-                    const r = document.getElementById(name + '-range');
-                    r.value = value; r.dispatchEvent(new Event('input'));
-                    const poll = () => {
-                      const s = walkerDashboard.seq;
-                      if (s > before && walkerDashboard.rendered >= s) {
-                        requestAnimationFrame(() => resolve(performance.now() - start));
-                      } else { setTimeout(poll, 1); }
-                    };
-                    poll();
-                })""",
-                [name, value],
+        page.wait_for_function("walkerDashboard.t > 0.3", timeout=60_000)  # 3D connected
+        if not playing:
+            page.click("#play")
+            page.wait_for_function("!walkerDashboard.playing", timeout=20_000)
+        time.sleep(3.0)  # the page settles (gaits, frame pacing)
+        page.evaluate(_PROBE)
+        page.focus("#stiffness-range")
+        key = "ArrowRight" if playing else "ArrowLeft"
+        if not playing:  # start from the top so ArrowLeft has room
+            for _ in range(steps):
+                page.keyboard.press("ArrowRight")
+                time.sleep(0.05)
+            page.wait_for_function(
+                "walkerDashboard.rendered >= walkerDashboard.seq", timeout=20_000
             )
-            out.append(ms)
-            time.sleep(0.15)
+            time.sleep(gap + 1.0)
+        latencies, timings = [], []
+        for _ in range(steps):
+            n = page.evaluate("__bench.rendered.length")
+            page.keyboard.press(key)
+            page.wait_for_function(f"__bench.rendered.length > {n}", timeout=30_000)
+            press, (_seq, done, timing) = page.evaluate(
+                "[__bench.presses.at(-1), __bench.rendered.at(-1)]"
+            )
+            latencies.append(done - press)
+            timings.append(timing)
+            time.sleep(gap)
+        if playing:
+            assert page.evaluate("walkerDashboard.playing"), "the 3D scene stopped playing"
         browser.close()
-    return out
+    return latencies, timings
+
+
+def _report(label: str, lat: list[float], timings: list[dict], target: float) -> None:
+    req = [t.get("request_ms", float("nan")) for t in timings]
+    ren = [t.get("render_ms", float("nan")) for t in timings]
+    print(
+        f"{label}: {len(lat)} key presses: p50 {statistics.median(lat):.0f} ms, "
+        f"p95 {percentile(lat, 95):.0f} ms, max {max(lat):.0f} ms (target p95 <= {target:.0f} ms);"
+        f" page timing medians: request {statistics.median(req):.0f} ms, "
+        f"render {statistics.median(ren):.0f} ms"
+    )
 
 
 async def one_session(base_ws: str, base_http: str, k: int, seconds: float) -> float:
@@ -168,19 +209,23 @@ async def bench_frames(port: int, sessions: int, seconds: float) -> list[float]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--moves", type=int, default=40)
+    ap.add_argument("--steps", type=int, default=16, help="key presses per case")
+    ap.add_argument("--gap", type=float, default=0.6, help="seconds between key presses")
     ap.add_argument("--sessions", type=int, default=20)
     ap.add_argument("--seconds", type=float, default=5.0)
+    ap.add_argument("--latency-only", action="store_true", help="skip the frame-rate part")
     args = ap.parse_args()
+    print(f"cores: {os.cpu_count()}; load average at start: {os.getloadavg()[0]:.2f}")
     port = free_port()
     proc = start_server(port)
     try:
         base = f"http://127.0.0.1:{port}"
-        lat = bench_latency(base, args.moves)
-        print(
-            f"slider -> updated panels, {len(lat)} moves: p50 {statistics.median(lat):.0f} ms,"
-            f" p95 {percentile(lat, 95):.0f} ms, max {max(lat):.0f} ms (target p95 <= 150 ms)"
-        )
+        for playing, target in ((True, 250.0), (False, 120.0)):
+            lat, timings = bench_latency(base, args.steps, playing, args.gap)
+            _report("3D playing" if playing else "3D paused ", lat, timings, target)
+        print(f"load average after the latency part: {os.getloadavg()[0]:.2f}")
+        if args.latency_only:
+            return
         time.sleep(5.0)  # let the browser of the latency part shut down (it takes a core)
         rates = asyncio.run(bench_frames(port, args.sessions, args.seconds))
         status = json.loads(urllib.request.urlopen(base + "/api/dashboard/status").read())
@@ -188,7 +233,7 @@ def main() -> None:
             f"{args.sessions} sessions, frames/s each: min {min(rates):.1f}, mean "
             f"{statistics.mean(rates):.1f}, max {max(rates):.1f} (target >= 30 each)"
         )
-        print(f"cores: {os.cpu_count()}; sessions left open after the run: {status['sessions']}")
+        print(f"sessions left open after the run: {status['sessions']}")
     finally:
         proc.terminate()
         proc.wait(timeout=20)
