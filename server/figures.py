@@ -41,7 +41,7 @@ import numpy as np
 
 LEG_COLOURS = {1: "#d62728", 2: "#000000"}  # leg 1 red, leg 2 black (assignment Figure 3)
 MASS_COLOUR = "#1f77b4"
-TOTAL_COLOUR = "#2ca02c"
+TOTAL_COLOUR = "#000000"  # not green: green and orange merge for red-blind readers
 FONT = {"family": "Inter, system-ui, sans-serif", "size": 12}
 
 
@@ -205,13 +205,14 @@ def _fig3(traj, s, t, legs, note: str) -> dict:
                 )
             )
     layout = _base_layout(
-        "Figure 3: trajectory and spring force of each leg" + note,
+        "Figure 3: trajectory y(x), and each leg's spring force, horizontal Fx and vertical Fy"
+        + note,
         xaxis=_axis("x (m)", anchor="y", range=_span(traj.x)),
-        yaxis=_axis("y (m)", domain=[0.72, 1.0], anchor="x"),
+        yaxis=_axis("y (m)", domain=[0.75, 1.0], anchor="x"),
         xaxis2=_axis("", anchor="y2", matches="x3", showticklabels=False),
-        yaxis2=_axis("horizontal force (N)", domain=[0.37, 0.61], anchor="x2"),
+        yaxis2=_axis("Fx (N)", domain=[0.35, 0.56], anchor="x2"),
         xaxis3=_axis("t (s)", anchor="y3", range=_span(t)),
-        yaxis3=_axis("vertical force (N)", domain=[0.0, 0.28], anchor="x3"),
+        yaxis3=_axis("Fy (N)", domain=[0.0, 0.24], anchor="x3"),
         meta={
             "cursor": [
                 {"axis": "x", "kind": "position"},
@@ -295,8 +296,18 @@ def _fig7(traj, s, gaits, convergence, note: str) -> dict:
     if gait is not None and getattr(gait, "trajectory", None) is not None:
         g = gait.trajectory
         after = getattr(convergence, "converged_after_steps", None)
-        label = "limit cycle (periodic gait" + (f", reached after {after} steps)" if after else ")")
-        data.append(_line(g.y, g.dy, label, LEG_COLOURS[1], 2.6))
+        reached = f"reached after {after} steps" if after else "reached"
+        data.append(
+            _line(
+                g.y,
+                g.dy,
+                "limit cycle",
+                LEG_COLOURS[1],
+                2.6,
+                hovertemplate=f"limit cycle of gait {convergence.gait_index + 1} ({reached})"
+                "<br>y %{x:.4f} m, dy %{y:.4f} m/s<extra></extra>",
+            )
+        )
     else:
         i0, i1 = _last_step_window(traj)
         if traj.status == "completed" and len(_touchdowns(traj)) >= 2:
@@ -310,18 +321,28 @@ def _fig7(traj, s, gaits, convergence, note: str) -> dict:
                     customdata=traj.t[i0 : i1 + 1],
                 )
             )
+    shown_groups: set[str] = set()
     for k, g in enumerate(gaits or []):
         chosen = g is gait
+        kind = "stable" if g.stable else "unstable"
+        group = "reached" if chosen else kind
+        label = (
+            f"gait {k + 1} reached (rho {float(g.spectral_radius):.3f})"
+            if chosen
+            else f"{kind} gaits"
+        )
         data.append(
             {
                 "type": "scatter",
                 "mode": "markers",
                 "x": [float(g.y)],
                 "y": [float(g.dy)],
-                "name": (
-                    f"VLO of gait {k + 1}: rho = {float(g.spectral_radius):.3f}"
-                    + (" (stable)" if g.stable else " (unstable)")
-                ),
+                "name": label,
+                "legendgroup": group,
+                "showlegend": group not in shown_groups,
+                "meta": {"gait": k + 1, "stable": bool(g.stable)},
+                "hovertemplate": f"VLO of gait {k + 1}: rho = {float(g.spectral_radius):.3f}"
+                f" ({kind})<br>y %{{x:.4f}} m, dy %{{y:.4f}} m/s<extra></extra>",
                 "marker": {
                     "size": 12 if chosen else 9,
                     "symbol": "star" if chosen else "circle-open",
@@ -330,6 +351,7 @@ def _fig7(traj, s, gaits, convergence, note: str) -> dict:
                 },
             }
         )
+        shown_groups.add(group)
     if not gaits and len(traj.vlo.t):
         data.append(
             {

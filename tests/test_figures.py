@@ -97,12 +97,14 @@ def test_figure7_with_gaits_highlights_the_converged_gait(traj):
     unstable = SimpleNamespace(y=0.96, dy=0.0, stable=False, spectral_radius=1.7, trajectory=cycle)
     conv = SimpleNamespace(gait_index=0, converged_after_steps=7)
     fig = build_figures(traj, gaits=[stable, unstable], convergence=conv)["fig7"]
-    limit = [tr for tr in fig["data"] if tr["name"].startswith("limit cycle")][0]
+    limit = [tr for tr in fig["data"] if tr["name"] == "limit cycle"][0]
     np.testing.assert_array_equal(limit["y"], cycle.dy)
-    assert "7 steps" in limit["name"]
-    marks = [tr for tr in fig["data"] if tr["name"].startswith("VLO of gait")]
+    assert "gait 1 (reached after 7 steps)" in limit["hovertemplate"]
+    marks = [tr for tr in fig["data"] if "gait" in tr.get("meta", {})]
+    assert [m["meta"]["gait"] for m in marks] == [1, 2]
     assert [m["marker"]["symbol"] for m in marks] == ["star", "circle-open"]
-    assert "(stable)" in marks[0]["name"] and "(unstable)" in marks[1]["name"]
+    assert [m["name"] for m in marks] == ["gait 1 reached (rho 0.800)", "unstable gaits"]
+    assert "(stable)" in marks[0]["hovertemplate"] and "(unstable)" in marks[1]["hovertemplate"]
 
 
 def test_max_points_thins_every_time_series(traj):

@@ -1,11 +1,12 @@
 // The parameter sliders (with numeric boxes) and the URL that holds the parameters.
 
 /** The sliders, in page order: field name, label, display scale (SI value / scale = shown). */
+/** `spoken`: the unit as a screen reader says it. */
 export const SLIDERS = [
-  { name: "touchdown_angle", label: "Touchdown angle", scale: 1, unit: "deg", digits: 1 },
-  { name: "stiffness", label: "Stiffness", scale: 1000, unit: "kN/m", digits: 2 },
-  { name: "energy", label: "System energy", scale: 1, unit: "J", digits: 1 },
-  { name: "duration", label: "Duration", scale: 1, unit: "s", digits: 0 },
+  { name: "touchdown_angle", label: "Touchdown angle", scale: 1, unit: "deg", spoken: "degrees", digits: 1 },
+  { name: "stiffness", label: "Stiffness", scale: 1000, unit: "kN/m", spoken: "kilonewtons per metre", digits: 2 },
+  { name: "energy", label: "System energy", scale: 1, unit: "J", spoken: "joules", digits: 1 },
+  { name: "duration", label: "Duration", scale: 1, unit: "s", spoken: "seconds", digits: 0 },
 ];
 
 export class Controls {
@@ -20,11 +21,12 @@ export class Controls {
       const wrap = document.createElement("div");
       wrap.className = "slider";
       wrap.innerHTML = `
-        <label for="${s.name}-number"><span>${s.label}</span>
-          <span><input type="number" id="${s.name}-number" name="${s.name}"><span class="unit">${s.unit}</span></span>
+        <label for="${s.name}-number"><span id="${s.name}-label">${s.label}</span>
+          <span><input type="number" id="${s.name}-number" name="${s.name}"
+            aria-label="${s.label} in ${s.spoken}" aria-describedby="${s.name}-error"><span class="unit" aria-hidden="true">${s.unit}</span></span>
         </label>
-        <input type="range" id="${s.name}-range" aria-label="${s.label}">
-        <div class="error" id="${s.name}-error" hidden></div>`;
+        <input type="range" id="${s.name}-range" aria-label="${s.label} in ${s.spoken}">
+        <div class="error" id="${s.name}-error" role="alert" hidden></div>`;
       container.appendChild(wrap);
       const range = wrap.querySelector("input[type=range]");
       const number = wrap.querySelector("input[type=number]");
@@ -71,6 +73,7 @@ export class Controls {
     const { range, number, spec } = this.inputs[name];
     this.values[name] = si;
     if (source !== "slider") range.value = si / spec.scale;
+    range.setAttribute("aria-valuetext", `${+(si / spec.scale).toFixed(spec.digits + 2)} ${spec.spoken}`);
     if (source !== "number") number.value = +(si / spec.scale).toFixed(spec.digits + 2);
     if (source === "slider") number.value = +(si / spec.scale).toFixed(spec.digits + 2);
   }

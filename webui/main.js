@@ -6,18 +6,23 @@ import { Controls, paramsFromURL, writeURL } from "./controls.js";
 import { Panels } from "./panels.js";
 import { Session, newSessionId } from "./session.js";
 import { StabilityMap } from "./stability.js";
+import { Viewer } from "./viewer.js";
 
 const SAMPLE_DT = 0.005; // s, the run behind the scene and the panels
 const SLIDER_DEBOUNCE_MS = 15;
 const GAITS_DEBOUNCE_MS = 250;
 
 // Exposed for the browser tests and for curious students (read-only use).
+// rendered: the sequence number whose readout and on-screen panels are drawn; renderedAll:
+// whose every panel is drawn (the ones off screen follow when the page is idle).
 const state = (window.walkerDashboard = {
-  sid: newSessionId(), seq: 0, applied: -1, rendered: 0, result: null, gaits: null,
+  sid: newSessionId(), seq: 0, applied: -1, rendered: 0, renderedAll: 0, result: null, gaits: null,
   t: 0, playing: true,
 });
 let inflight = null, gaitsInflight = null, timer = null, gaitsTimer = null;
-let controls, panels, session, map;
+let controls, panels, session, map, viewer;
+let dragging = false; // a slider's thumb is held down
+const SLIDER_KEYS = new Set(["ArrowLeft", "ArrowRight", "ArrowUp", "ArrowDown", "PageUp", "PageDown", "Home", "End"]);
 
 const $ = (id) => document.getElementById(id);
 const fmt = (v, digits = 3, unit = "") => (v === null || v === undefined || !Number.isFinite(v) ? "-" : `${v.toFixed(digits)}${unit ? " " + unit : ""}`);
@@ -34,7 +39,30 @@ function simulateBody(p) {
 
 function schedule(delay) {
   clearTimeout(timer);
-  timer = setTimeout(runFigures, delay);
+  timer = setTimeout(() => { timer = null; runFigures(); }, delay);
+}
+
+// While a slider moves, the 3D view's frames are held; they resume as soon as the latest
+// answer is on screen and the thumb is let go.
+function holdViewer() {
+  viewer.hold("slider");
+}
+
+function releaseViewer() {
+  if (!dragging && timer === null && !inflight && state.rendered >= state.seq) viewer.release("slider");
+}
+
+function bindViewerHold() {
+  const sliders = $("sliders");
+  sliders.addEventListener("keydown", (e) => {
+    if ((e.target.type === "range" && SLIDER_KEYS.has(e.key)) || e.key === "Enter") holdViewer();
+  }, true);
+  sliders.addEventListener("pointerdown", (e) => {
+    if (e.target.type === "range") { dragging = true; holdViewer(); }
+  }, true);
+  const up = () => { if (dragging) { dragging = false; releaseViewer(); } };
+  addEventListener("pointerup", up, true);
+  addEventListener("pointercancel", up, true);
 }
 
 async function runFigures() {
@@ -44,7 +72,7 @@ async function runFigures() {
   const params = controls.params();
   const t0 = performance.now();
   try {
-    const res = await requestJSON(`/api/figures?session=${state.sid}&seq=${seq}`, {
+    const res = await requestJSON(`/api/figures?session=${state.sid}&seq=${seq}&px=${panels.pixels()}`, {
       method: "POST", body: simulateBody(params), signal: controller.signal });
     const t1 = performance.now();
     if (seq < state.applied) return; // a newer answer is already shown
@@ -54,16 +82,20 @@ async function runFigures() {
     if (state.notice) { showMessage(state.notice); state.notice = null; }
     showReadout(res);
     $("scrubber").max = res.t_end;
-    await panels.render(res.figures, res.cursor);
+    const drawing = panels.render(res.figures, res.cursor);
+    await drawing.visible;
     state.timing = { request_ms: t1 - t0, render_ms: performance.now() - t1 };
     state.rendered = seq;
     document.body.dataset.rendered = String(seq);
+    drawing.all.then(() => { if (seq > state.renderedAll && seq === state.applied) state.renderedAll = seq; });
     clearTimeout(gaitsTimer);
     gaitsTimer = setTimeout(() => runGaits(params, seq), GAITS_DEBOUNCE_MS);
   } catch (err) {
     fail(err);
+    if (!(err && err.name === "AbortError")) viewer.release("slider");
   } finally {
     if (inflight === controller) inflight = null;
+    releaseViewer();
   }
 }
 
@@ -105,7 +137,7 @@ async function runGaits(params, seq) {
   try {
     const [gaits, fig] = await Promise.all([
       requestJSON("/api/gaits", { method: "POST", body: { ...body, convergence: true }, signal: controller.signal }),
-      requestJSON("/api/figures/gaits", { method: "POST", body: simulateBody(params), signal: controller.signal })
+      requestJSON(`/api/figures/gaits?px=${panels.pixels()}`, { method: "POST", body: simulateBody(params), signal: controller.signal })
         .catch((err) => { if (err.name === "AbortError") throw err; return null; }),
     ]);
     if (seq !== state.applied) return;
@@ -135,7 +167,7 @@ function showStability(res) {
     const after = conv.converged_after_steps;
     verdict = `The run converges to gait ${conv.gait_index + 1} (${g.stable ? "stable" : "unstable"}, ${g.symmetric ? "symmetric" : "asymmetric"})${after !== null && after !== undefined ? ` after ${after} steps` : ""}.`;
   }
-  el.innerHTML = `<table><tr><th>gait</th><th>kind</th><th>rho</th><th></th></tr>${rows}</table><p id="verdict">${verdict}</p>`;
+  el.innerHTML = `<table><caption class="sr-only">periodic gaits at these parameters</caption><tr><th scope="col">gait</th><th scope="col">kind</th><th scope="col" title="spectral radius of the step map: below 1 is stable">rho</th><th scope="col">verdict</th></tr>${rows}</table><p id="verdict">${verdict}</p>`;
 }
 
 function onState(msg) {
@@ -173,6 +205,23 @@ function bindPlayback() {
   scrub.addEventListener("change", () => { state.scrubbing = false; });
 }
 
+// "Projector": larger text and thicker lines for a room, kept in the URL (?projector=1).
+function bindProjector() {
+  const box = $("projector");
+  const apply = (on) => {
+    document.body.classList.toggle("projector", on);
+    panels.setProjector(on);
+  };
+  box.checked = new URLSearchParams(location.search).get("projector") === "1";
+  apply(box.checked);
+  box.addEventListener("change", () => {
+    const q = new URLSearchParams(location.search);
+    if (box.checked) q.set("projector", "1"); else q.delete("projector");
+    history.replaceState(null, "", `${location.pathname}?${q}`);
+    apply(box.checked);
+  });
+}
+
 async function main() {
   let defaults;
   try {
@@ -187,6 +236,8 @@ async function main() {
     onError: showMessage,
     onOpen: (attempt) => { if (attempt > 0) { clearMessage(); schedule(0); } },
   });
+  viewer = new Viewer($("viewer"));
+  state.renderScale = viewer.scale;
   session.attachViewer($("viewer"));
   map = new StabilityMap({ onPick: (p) => controls.set(p, "map"), onError: showMessage });
   controls = new Controls($("sliders"), defaults.fields, (params, source) => {
@@ -195,7 +246,9 @@ async function main() {
     schedule(source === "slider" ? SLIDER_DEBOUNCE_MS : 0);
   });
   $("reset").addEventListener("click", () => controls.set(controls.defaults(), "reset"));
+  bindProjector();
   bindPlayback();
+  bindViewerHold();
   paceFrames();
   const { values, problems } = paramsFromURL(controls);
   if (problems.length) state.notice = problems.join("; ");

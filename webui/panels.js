@@ -1,40 +1,137 @@
-// The Plotly panels: draw the figures the server built, move a time cursor, seek on click.
+// The Plotly panels: draw the figures the server built (the panels on screen first, the others
+// when the page is idle or scrolled into view), move a time cursor, seek on click.
 
 export const FIGURES = ["fig3", "fig4", "fig5", "fig6", "fig7", "fig8", "fig9"];
 
 const CONFIG = {
-  responsive: true,
+  responsive: false, // a ResizeObserver per panel resizes it (its card, not only the window)
   displaylogo: false,
   modeBarButtonsToRemove: ["lasso2d", "select2d"],
 };
+const PROJECTOR = { font: 17, line: 1.9, marker: 1.5 };
+
+/** The title of a figure, split into its name and the outcome note "(fell at t = ...)". */
+export function splitTitle(text) {
+  const m = /^(.*?)\s*(\((?:fell|reversed|event_limit|integration_failed|running)[^)]*\))\s*$/.exec(text || "");
+  return m ? [m[1], m[2]] : [text || "", ""];
+}
+
+/** The figure as the dashboard draws it: its title moved to the card's heading (HTML, never
+ *  cut off), its legend above the plot area, and in projector mode larger text and lines. */
+export function dashboardFigure(fig, projector) {
+  const layout = { ...fig.layout, title: { text: "" } };
+  const margin = { ...(fig.layout.margin || {}) };
+  const legend = layout.showlegend === false ? null : { ...(fig.layout.legend || {}) };
+  margin.t = legend ? 24 : 10;
+  if (legend) {
+    Object.assign(legend, { orientation: "h", x: 0, xanchor: "left", y: 1.01, yanchor: "bottom",
+                            bgcolor: "rgba(255,255,255,0)" });
+  }
+  layout.margin = margin;
+  if (legend) layout.legend = legend;
+  let data = fig.data;
+  if (projector) {
+    const scale = PROJECTOR.font / ((fig.layout.font && fig.layout.font.size) || 12);
+    layout.font = { ...(fig.layout.font || {}), size: PROJECTOR.font };
+    if (legend) layout.legend = { ...legend, font: { ...(legend.font || {}), size: PROJECTOR.font - 2 } };
+    margin.l = Math.round((margin.l || 60) * scale);
+    margin.b = Math.round((margin.b || 44) * scale);
+    margin.t = legend ? 30 : 12;
+    data = data.map((tr) => {
+      const out = { ...tr };
+      if (tr.line) out.line = { ...tr.line, width: (tr.line.width || 1.6) * PROJECTOR.line };
+      if (tr.marker && tr.marker.size) out.marker = { ...tr.marker, size: tr.marker.size * PROJECTOR.marker };
+      return out;
+    });
+  }
+  return { data, layout };
+}
 
 export class Panels {
   /** onSeek(t) is called with a time (s) when a panel is clicked. */
   constructor(onSeek) {
     this.onSeek = onSeek;
-    this.figures = {};
+    this.figures = {}; // key -> figure as the server sent it (drawn or waiting)
+    this.drawn = {}; // key -> the figure object last drawn
     this.cursor = null; // {t, x, y, dy} arrays of the run
     this.lastIndex = -1;
     this.bound = new Set();
     this.marks = {};
+    this.projector = false;
+    this.visible = new Set();
+    this.waiting = new Set(); // keys whose latest figure is not drawn yet
+    this.idleHandle = 0;
+    this.allDone = null; // resolves when nothing waits
+    this.observer = new IntersectionObserver((entries) => this._seen(entries), { rootMargin: "40px" });
+    this.resizer = new ResizeObserver((entries) => this._resized(entries));
+    for (const key of FIGURES) {
+      const el = document.getElementById(key);
+      if (!el) continue;
+      this.observer.observe(el);
+      this.resizer.observe(el);
+    }
   }
 
-  /** Draw every figure (Plotly.react keeps zoom thanks to uirevision). */
-  async render(figures, cursor) {
+  /** Largest plot side on this page in device pixels (the server decimates to it). */
+  pixels() {
+    let px = 0;
+    for (const key of FIGURES) {
+      const el = document.getElementById(key);
+      if (el) px = Math.max(px, el.clientWidth, el.clientHeight);
+    }
+    return Math.max(200, Math.min(4000, Math.ceil(px * (window.devicePixelRatio || 1))));
+  }
+
+  /** Draw every figure: resolves {visible, all}: two promises, the panels on screen drawn
+   *  and every panel drawn. (Plotly.react keeps zoom thanks to uirevision.) */
+  render(figures, cursor) {
     this.cursor = cursor;
     this.lastIndex = -1;
-    const jobs = [];
     for (const key of FIGURES) {
-      if (figures[key]) jobs.push(this.renderOne(key, figures[key]));
+      if (!figures[key]) continue;
+      this.figures[key] = figures[key];
+      this.waiting.add(key);
     }
-    await Promise.all(jobs);
+    const now = FIGURES.filter((k) => this.waiting.has(k) && this.visible.has(k));
+    const visible = Promise.all(now.map((k) => this._draw(k)));
+    return { visible, all: visible.then(() => this._drainWhenIdle()) };
   }
 
+  /** Draw one figure now (e.g. Figure 7 with the gaits). */
   async renderOne(key, fig) {
-    const el = document.getElementById(key);
     this.figures[key] = fig;
+    this.waiting.add(key);
+    await this._draw(key);
+  }
+
+  setProjector(on) {
+    if (this.projector === on) return;
+    this.projector = on;
+    for (const key of Object.keys(this.figures)) this.waiting.add(key);
+    for (const key of FIGURES) if (this.visible.has(key) && this.waiting.has(key)) this._draw(key);
+    this._drainWhenIdle();
+  }
+
+  async _draw(key) {
+    if (!this.waiting.has(key)) return;
+    this.waiting.delete(key);
+    const el = document.getElementById(key);
+    const fig = this.figures[key];
+    const [name, note] = splitTitle(fig.layout.title && fig.layout.title.text);
+    const title = document.getElementById(`${key}-title`);
+    if (title) {
+      title.textContent = name;
+      if (note) {
+        const span = document.createElement("span");
+        span.className = "note";
+        span.textContent = ` ${note}`;
+        title.appendChild(span);
+      }
+    }
+    const shown = dashboardFigure(fig, this.projector);
     const config = { ...CONFIG, toImageButtonOptions: { format: "png", filename: `walker-${key}`, scale: 2 } };
-    await Plotly.react(el, fig.data, fig.layout, config);
+    await Plotly.react(el, shown.data, shown.layout, config);
+    this.drawn[key] = fig;
     if (!this.bound.has(key)) {
       el.on("plotly_click", (ev) => this._click(key, ev));
       el.on("plotly_relayout", () => this._place(key, this._index()));
@@ -42,6 +139,51 @@ export class Panels {
       this.bound.add(key);
     }
     this._place(key, this._index());
+  }
+
+  /** Draw the waiting panels one per idle period; resolves when none waits. */
+  _drainWhenIdle() {
+    if (!this.waiting.size) return Promise.resolve();
+    if (!this.allDone) {
+      this.allDone = new Promise((resolve) => { this._resolveAll = resolve; });
+      const step = async () => {
+        const key = FIGURES.find((k) => this.waiting.has(k));
+        if (key) await this._draw(key);
+        if (this.waiting.size) {
+          this.idleHandle = requestIdleCallback(step, { timeout: 500 });
+        } else {
+          this.idleHandle = 0;
+          const done = this._resolveAll;
+          this.allDone = null;
+          done();
+        }
+      };
+      this.idleHandle = requestIdleCallback(step, { timeout: 500 });
+    }
+    return this.allDone;
+  }
+
+  _seen(entries) {
+    for (const e of entries) {
+      const key = e.target.id;
+      if (e.isIntersecting) {
+        this.visible.add(key);
+        if (this.waiting.has(key)) this._draw(key);
+        else this._place(key, this._index());
+      } else {
+        this.visible.delete(key);
+      }
+    }
+  }
+
+  _resized(entries) {
+    for (const e of entries) {
+      const el = e.target;
+      if (!this.drawn[el.id] || !el._fullLayout) continue;
+      const { width, height } = e.contentRect;
+      if (Math.abs(width - el._fullLayout.width) < 1 && Math.abs(height - el._fullLayout.height) < 1) continue;
+      Plotly.Plots.resize(el);
+    }
   }
 
   _index(t) {
@@ -73,7 +215,7 @@ export class Panels {
   _place(key, i) {
     const c = this.cursor;
     const el = document.getElementById(key);
-    const fig = this.figures[key];
+    const fig = this.drawn[key];
     const fl = el && el._fullLayout;
     if (!c || !fig || !fl) return;
     const spec = (fig.layout.meta && fig.layout.meta.cursor) || [];
@@ -107,13 +249,13 @@ export class Panels {
     const i = this._index(t);
     if (i === this.lastIndex) return;
     this.lastIndex = i;
-    for (const key of Object.keys(this.figures)) this._place(key, i);
+    for (const key of Object.keys(this.drawn)) this._place(key, i);
   }
 
   _click(key, ev) {
     const pt = ev.points && ev.points[0];
     if (!pt) return;
-    const spec = (this.figures[key].layout.meta || {}).cursor || [];
+    const spec = (this.drawn[key].layout.meta || {}).cursor || [];
     const axis = pt.xaxis ? pt.xaxis._id : "x";
     const kind = (spec.find((s) => s.axis === axis) || spec[0] || {}).kind;
     let t = null;

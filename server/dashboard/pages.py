@@ -9,7 +9,7 @@ from pathlib import Path
 
 import viser
 from fastapi import FastAPI, Request, WebSocket
-from fastapi.responses import FileResponse, RedirectResponse
+from fastapi.responses import FileResponse, HTMLResponse, RedirectResponse
 from fastapi.staticfiles import StaticFiles
 
 from . import relay
@@ -18,6 +18,17 @@ from .sessions import SESSION_ID
 WEBUI_DIR = (Path(__file__).parent.parent / "webui").resolve()  # server/webui -> ../webui
 PLOTLY_JS = Path(__import__("plotly").__file__).parent / "package_data" / "plotly.min.js"
 VISER_CLIENT = Path(viser.__file__).parent / "client" / "build" / "index.html"
+# Loaded first in viser's page: its chrome hidden, its animation frames gated by the dashboard.
+VISER_EMBED = (
+    '<link rel="stylesheet" href="/ui/viser-embed.css"><script src="/ui/viser-embed.js"></script>'
+)
+
+
+def viser_page() -> str:
+    """viser's prebuilt client page with the dashboard's embed files first in its head."""
+    html = VISER_CLIENT.read_text(encoding="utf-8")
+    head = html.index("<head>") + len("<head>")
+    return html[:head] + VISER_EMBED + html[head:]
 
 
 def mount(app: FastAPI) -> None:
@@ -40,9 +51,11 @@ def mount(app: FastAPI) -> None:
         query = request.url.query
         return RedirectResponse("/viser/" + (f"?{query}" if query else ""))
 
+    viser_html = viser_page()
+
     @app.get("/viser/", include_in_schema=False)
-    async def viser_client() -> FileResponse:
-        return FileResponse(VISER_CLIENT, headers={"Cache-Control": "public, max-age=3600"})
+    async def viser_client() -> HTMLResponse:
+        return HTMLResponse(viser_html, headers={"Cache-Control": "no-cache"})
 
     @app.websocket("/viser/ws/{sid}")
     async def viser_ws(websocket: WebSocket, sid: str) -> None:

@@ -22,9 +22,18 @@ from .. import figures
 from ..api.encoding import ORJSONResponse
 from ..api.schemas import SimulateRequest
 from . import scene
+from .decimate import decimate_figure
 from .sessions import _check_sid
 
-MAX_FIGURE_POINTS = 500  # samples per time series sent to the page (plot cost)
+MAX_FIGURE_POINTS = 500  # samples of the time-cursor table sent to the page
+DEFAULT_PIXELS = 1200  # plot width the line traces are decimated for when the page does not say
+PIXELS_QUERY = Query(
+    DEFAULT_PIXELS,
+    ge=50,
+    le=8000,
+    description="Largest plot side in device pixels: line traces are decimated per pixel "
+    "(first, last, min and max sample of each column), exact at that size.",
+)
 
 
 def _float32(obj):
@@ -68,7 +77,19 @@ def _simulate(req: SimulateRequest):
     )
 
 
-def _figures_answer(req: SimulateRequest, host: scene.SceneHost | None, sid, seq) -> bytes:
+def _panel_figures(traj, pixels: int, gaits=None, convergence=None, keys=None) -> dict:
+    """The figures (all, or those in keys) with their line traces decimated to pixels."""
+    figs = figures.build_figures(traj, gaits=gaits, convergence=convergence)
+    return {
+        k: _float32(decimate_figure(f, pixels))
+        for k, f in figs.items()
+        if keys is None or k in keys
+    }
+
+
+def _figures_answer(
+    req: SimulateRequest, host: scene.SceneHost | None, sid, seq, pixels: int
+) -> bytes:
     traj = _simulate(req)
     loaded = None
     if host is not None and sid is not None:
@@ -78,7 +99,7 @@ def _figures_answer(req: SimulateRequest, host: scene.SceneHost | None, sid, seq
         "params": req.params_dict(),
         "seq": seq,
         "scene_loaded": loaded,
-        "figures": _float32(figures.build_figures(traj, max_points=MAX_FIGURE_POINTS)),
+        "figures": _panel_figures(traj, pixels),
         "cursor": _cursor_table(traj),
     }
     return orjson.dumps(body, option=orjson.OPT_SERIALIZE_NUMPY)
@@ -98,7 +119,7 @@ def _gait_dict(g) -> dict:
     }
 
 
-def _gaits_answer(req: SimulateRequest) -> bytes:
+def _gaits_answer(req: SimulateRequest, pixels: int) -> bytes:
     params = WalkerParams(**req.params_dict())
     traj = _simulate(req)
     gaits = find_gaits(params)
@@ -109,10 +130,8 @@ def _gaits_answer(req: SimulateRequest) -> bytes:
             "gait_index": convergence.gait_index,
             "converged_after_steps": convergence.converged_after_steps,
         }
-    fig7 = figures.build_figures(
-        traj, gaits=gaits, convergence=convergence, max_points=MAX_FIGURE_POINTS
-    )["fig7"]
-    body = {"gaits": [_gait_dict(g) for g in gaits], "convergence": conv, "fig7": _float32(fig7)}
+    fig7 = _panel_figures(traj, pixels, gaits, convergence, keys=("fig7",))["fig7"]
+    body = {"gaits": [_gait_dict(g) for g in gaits], "convergence": conv, "fig7": fig7}
     return orjson.dumps(body, option=orjson.OPT_SERIALIZE_NUMPY)
 
 
@@ -151,11 +170,12 @@ def mount(app: FastAPI) -> None:
         request: Request,
         session: str | None = Query(None, description="Tab session whose 3D scene shows the run."),
         seq: int = Query(0, ge=0, description="Sequence number; older loads are dropped."),
+        px: int = PIXELS_QUERY,
     ) -> Response:
         host = getattr(request.app.state, "scene_host", None)
         sid = _check_sid(session) if session is not None else None
         try:
-            body = await run_in_threadpool(_figures_answer, req, host, sid, seq)
+            body = await run_in_threadpool(_figures_answer, req, host, sid, seq, px)
         except ValueError as exc:
             raise HTTPException(422, str(exc)) from exc
         return Response(body, media_type="application/json")
@@ -165,9 +185,9 @@ def mount(app: FastAPI) -> None:
         tags=["dashboard"],
         summary="Periodic gaits, the one the run converges to, Figure 7 around it",
     )
-    async def gaits_route(req: SimulateRequest) -> Response:
+    async def gaits_route(req: SimulateRequest, px: int = PIXELS_QUERY) -> Response:
         try:
-            body = await run_in_threadpool(_gaits_answer, req)
+            body = await run_in_threadpool(_gaits_answer, req, px)
         except ValueError as exc:
             raise HTTPException(422, str(exc)) from exc
         return Response(body, media_type="application/json")

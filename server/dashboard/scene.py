@@ -36,6 +36,9 @@ COIL_POINTS_PER_TURN = 10
 COIL_RADIUS = 0.035  # m
 MASS_RADIUS = 0.08  # m
 NO_SHADOW = {"cast_shadow": False, "receive_shadow": False}  # shadows cost a lot in software GL
+CAMERA_FOV_DEG = 45.0  # vertical
+CAMERA_POSITION = (0.45, -2.0, 0.85)  # m, the mass is at x = 0 (the world moves under it)
+CAMERA_LOOK_AT = (0.3, 0.0, 0.48)
 
 
 def _rgb(hex_colour: str) -> tuple[int, int, int]:
@@ -46,13 +49,45 @@ def _rgb(hex_colour: str) -> tuple[int, int, int]:
 LEG_RGB = {leg: _rgb(c) for leg, c in LEG_COLOURS.items()}
 MASS_RGB = (31, 119, 180)
 FALL_RGB = (230, 120, 0)
-TOUCHDOWN_RGB = (44, 160, 44)
-TAKEOFF_RGB = (255, 127, 14)
+TOUCHDOWN_RGB = (0, 158, 115)  # Okabe-Ito bluish green and orange: apart for colour-blind eyes
+TAKEOFF_RGB = (230, 159, 0)
 
 
 _COIL_S = np.linspace(0.0, 1.0, COIL_TURNS * COIL_POINTS_PER_TURN + 1)
 _COIL_COS = COIL_RADIUS * np.cos(2.0 * np.pi * COIL_TURNS * _COIL_S)
 _COIL_SIN = COIL_RADIUS * np.sin(2.0 * np.pi * COIL_TURNS * _COIL_S)
+
+
+def unit_icosphere(subdivisions: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (V, 3) on the unit sphere and triangles (F, 3) of a subdivided icosahedron."""
+    g = (1.0 + math.sqrt(5.0)) / 2.0
+    verts = [(-1, g, 0), (1, g, 0), (-1, -g, 0), (1, -g, 0), (0, -1, g), (0, 1, g),
+             (0, -1, -g), (0, 1, -g), (g, 0, -1), (g, 0, 1), (-g, 0, -1), (-g, 0, 1)]  # fmt: skip
+    faces = [(0, 11, 5), (0, 5, 1), (0, 1, 7), (0, 7, 10), (0, 10, 11), (1, 5, 9), (5, 11, 4),
+             (11, 10, 2), (10, 7, 6), (7, 1, 8), (3, 9, 4), (3, 4, 2), (3, 2, 6), (3, 6, 8),
+             (3, 8, 9), (4, 9, 5), (2, 4, 11), (6, 2, 10), (8, 6, 7), (9, 8, 1)]  # fmt: skip
+    points = [np.array(v, float) / np.linalg.norm(v) for v in verts]
+    middle: dict[tuple[int, int], int] = {}  # edge -> index of its midpoint
+
+    def mid(a: int, b: int) -> int:
+        key = (min(a, b), max(a, b))
+        if key not in middle:
+            m = points[a] + points[b]
+            points.append(m / np.linalg.norm(m))
+            middle[key] = len(points) - 1
+        return middle[key]
+
+    for _ in range(subdivisions):
+        middle.clear()
+        new_faces = []
+        for a, b, c in faces:
+            ab, bc, ca = mid(a, b), mid(b, c), mid(c, a)
+            new_faces += [(a, ab, ca), (b, bc, ab), (c, ca, bc), (ab, bc, ca)]
+        faces = new_faces
+    return np.array(points, np.float32), np.array(faces, np.int32)
+
+
+_SPHERE_VERTICES, _SPHERE_FACES = unit_icosphere(1)
 
 
 def coil_segments(foot: np.ndarray, mass: np.ndarray, rest_length: float) -> np.ndarray:
@@ -126,8 +161,15 @@ class WalkerDrawing:
             section_color=(150, 150, 150),
             shadow_opacity=0.0,
         )
-        self.mass = scene.add_icosphere(
-            "/world/mass", radius=MASS_RADIUS, color=MASS_RGB, **NO_SHADOW
+        # The mass is a mesh whose vertices move, not a sphere whose position moves: viser
+        # applies positions at once but vertex and line-point updates one render later, and a
+        # moved sphere ran ahead of its springs and trail when the browser lags.
+        self.mass = scene.add_mesh_simple(
+            "/world/mass",
+            vertices=_SPHERE_VERTICES * MASS_RADIUS,
+            faces=_SPHERE_FACES,
+            color=MASS_RGB,
+            **NO_SHADOW,
         )
         self.legs = {}
         self.feet = {}
@@ -187,7 +229,7 @@ class WalkerDrawing:
         i = min(max(int(round(t / self.dt)), 0), n - 1)
         mass = np.array([tr.x[i], 0.0, tr.y[i]])
         self.world.position = (-float(tr.x[i]), 0.0, 0.0)
-        self.mass.position = mass
+        self.mass.vertices = _SPHERE_VERTICES * MASS_RADIUS + mass.astype(np.float32)
         for leg in tr.legs:
             if leg.in_contact[i]:
                 foot = np.array([leg.foot_x[i], 0.0, 0.0])
@@ -395,8 +437,11 @@ class SceneHost:
         self.server.scene.set_up_direction("+z")
         self.server.gui.main_panel.minimize()
         self.server.scene.configure_default_lights(cast_shadow=False)  # software GL: keep it light
-        self.server.initial_camera.position = (0.75, -2.2, 1.05)
-        self.server.initial_camera.look_at = (0.3, 0.0, 0.55)
+        # side view, a little from above and ahead; the walker (1 m) fills about 60% of the
+        # view's height, and the world moving under it keeps it framed
+        self.server.initial_camera.fov = math.radians(CAMERA_FOV_DEG)
+        self.server.initial_camera.position = CAMERA_POSITION
+        self.server.initial_camera.look_at = CAMERA_LOOK_AT
         self.server.on_client_connect(self._on_connect)
         self.server.on_client_disconnect(self._on_disconnect)
         self._stop.clear()
