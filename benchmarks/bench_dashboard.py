@@ -131,7 +131,7 @@ def bench_latency(base: str, steps: int, playing: bool, gap: float) -> tuple[lis
         for _ in range(steps):
             n = page.evaluate("__bench.rendered.length")
             page.keyboard.press(key)
-            page.wait_for_function(f"__bench.rendered.length > {n}", timeout=30_000)
+            page.wait_for_function(f"__bench.rendered.length > {n}", timeout=120_000)
             press, (_seq, done, timing) = page.evaluate(
                 "[__bench.presses.at(-1), __bench.rendered.at(-1)]"
             )

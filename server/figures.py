@@ -207,10 +207,12 @@ def _fig3(traj, s, t, legs, note: str) -> dict:
     layout = _base_layout(
         "Figure 3: trajectory y(x), and each leg's spring force, horizontal Fx and vertical Fy"
         + note,
-        xaxis=_axis("x (m)", anchor="y", range=_span(traj.x)),
-        yaxis=_axis("y (m)", domain=[0.75, 1.0], anchor="x"),
+        # the path's x unit on its last tick ("10 m"), not an axis title: it leaves the gap to
+        # the force plot to the tick labels, so nothing overlaps on a short screen
+        xaxis=_axis("", anchor="y", range=_span(traj.x), ticksuffix=" m", showticksuffix="last"),
+        yaxis=_axis("y (m)", domain=[0.74, 1.0], anchor="x"),
         xaxis2=_axis("", anchor="y2", matches="x3", showticklabels=False),
-        yaxis2=_axis("Fx (N)", domain=[0.35, 0.56], anchor="x2"),
+        yaxis2=_axis("Fx (N)", domain=[0.36, 0.6], anchor="x2"),
         xaxis3=_axis("t (s)", anchor="y3", range=_span(t)),
         yaxis3=_axis("Fy (N)", domain=[0.0, 0.24], anchor="x3"),
         meta={
@@ -221,7 +223,6 @@ def _fig3(traj, s, t, legs, note: str) -> dict:
             ]
         },
     )
-    layout["xaxis"]["title"]["standoff"] = 2
     layout["margin"] = {"l": 64, "r": 16, "t": 56, "b": 40}
     return {"data": data, "layout": layout}
 
@@ -249,7 +250,7 @@ def _fig4(traj, s, t, note: str) -> dict:
                 "x": [float(traj.t[i])],
                 "y": [float(traj.dx[i])],
                 "name": f"max {m.max_speed:.4f} m/s",
-                "marker": {"color": "#9467bd", "size": 9, "symbol": "diamond"},
+                "marker": {"color": "#000000", "size": 9, "symbol": "diamond"},
             }
         )
     layout = _base_layout(
@@ -346,7 +347,7 @@ def _fig7(traj, s, gaits, convergence, note: str) -> dict:
                 "marker": {
                     "size": 12 if chosen else 9,
                     "symbol": "star" if chosen else "circle-open",
-                    "color": "#2ca02c" if g.stable else "#7f7f7f",
+                    "color": "#e69f00" if g.stable else "#7f7f7f",  # not green: red-blind
                     "line": {"width": 1.5, "color": "#000"},
                 },
             }

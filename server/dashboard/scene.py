@@ -49,8 +49,8 @@ def _rgb(hex_colour: str) -> tuple[int, int, int]:
 LEG_RGB = {leg: _rgb(c) for leg, c in LEG_COLOURS.items()}
 MASS_RGB = (31, 119, 180)
 FALL_RGB = (230, 120, 0)
-TOUCHDOWN_RGB = (0, 158, 115)  # Okabe-Ito bluish green and orange: apart for colour-blind eyes
-TAKEOFF_RGB = (230, 159, 0)
+TOUCHDOWN_RGB = (230, 159, 0)  # Okabe-Ito orange and sky blue: apart for colour-blind eyes
+TAKEOFF_RGB = (86, 180, 233)  # (tests/test_colours.py)
 
 
 _COIL_S = np.linspace(0.0, 1.0, COIL_TURNS * COIL_POINTS_PER_TURN + 1)
