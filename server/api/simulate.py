@@ -9,10 +9,12 @@ from fastapi.responses import Response
 
 from walker_core import StartState, Trajectory, WalkerParams, simulate
 
+from . import limits as L
 from .encoding import ORJSONResponse, dumps
-from .errors import VALIDATION_ERRORS
+from .errors import BUSY, VALIDATION_ERRORS
+from .flow import ChunkedResponse
 from .runtime import Runtime, runtime
-from .schemas import SimulateRequest, SimulateResponse
+from .schemas import SimulateRequest, SimulateResponse, sample_count
 
 router = APIRouter(prefix="/api", default_response_class=ORJSONResponse)
 
@@ -20,7 +22,9 @@ router = APIRouter(prefix="/api", default_response_class=ORJSONResponse)
 def run_simulation(req: SimulateRequest) -> Trajectory:
     """The walker_core call behind POST /api/simulate (ValueError -> 422)."""
     start = StartState(**req.start.model_dump()) if req.start is not None else None
-    return simulate(WalkerParams(**req.params_dict()), req.duration, req.sample_dt, start)
+    ground = req.ground.to_ground() if req.ground is not None else None
+    return simulate(WalkerParams(**req.params_dict()), req.duration, req.sample_dt, start,
+                    ground=ground)  # fmt: skip
 
 
 def _cached_simulation(rt: Runtime, req: SimulateRequest) -> Trajectory:
@@ -43,6 +47,7 @@ def _encode(rt: Runtime, req: SimulateRequest, fmt: str) -> bytes | str:
     tags=["simulation"],
     responses={
         **VALIDATION_ERRORS,
+        **BUSY,
         200: {
             "content": {"text/csv": {"schema": {"type": "string"}}},
             "description": "The trajectory (JSON, or CSV with ?format=csv).",
@@ -58,7 +63,8 @@ async def simulate_route(
 ) -> Response:
     """Simulate the walker. A fall is a result (`status`), not an error."""
     rt = runtime(request.app)
-    content = await rt.run(_encode, rt, body, format)
-    if format == "csv":
-        return Response(content, media_type="text/csv")
-    return Response(content, media_type="application/json")
+    estimate = sample_count(body.duration, body.sample_dt) * L.JSON_BYTES_PER_SAMPLE
+    async with rt.responses.hold(estimate) as reservation:
+        content = await rt.run(_encode, rt, body, format)
+        media = "text/csv" if format == "csv" else "application/json"
+        return ChunkedResponse(content, media_type=media, reservation=reservation)
