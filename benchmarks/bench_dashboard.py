@@ -110,7 +110,9 @@ def bench_latency(base: str, steps: int, playing: bool, gap: float) -> tuple[lis
         browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
         page = browser.new_page(viewport={"width": VIEWPORT[0], "height": VIEWPORT[1]})
         page.goto(base + "/")
-        page.wait_for_function("walkerDashboard.rendered >= 1", timeout=60_000)
+        page.wait_for_function(
+            "() => window.walkerDashboard && walkerDashboard.rendered >= 1", timeout=60_000
+        )
         page.wait_for_function("walkerDashboard.t > 0.3", timeout=60_000)  # 3D connected
         if not playing:
             page.click("#play")

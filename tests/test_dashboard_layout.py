@@ -80,7 +80,9 @@ def _open(browser, base_url, width, height, query=""):
     errors = []
     page.on("pageerror", lambda e: errors.append(str(e)))
     page.goto(base_url + "/" + query)
-    page.wait_for_function("walkerDashboard.renderedAll >= 1", timeout=60_000)
+    page.wait_for_function(
+        "() => window.walkerDashboard && walkerDashboard.renderedAll >= 1", timeout=60_000
+    )
     page.wait_for_selector("#verdict", timeout=60_000)  # the gait search answered
     page.wait_for_function("walkerDashboard.t > 0.3", timeout=60_000)  # the 3D view plays
     return context, page, errors

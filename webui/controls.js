@@ -82,6 +82,18 @@ export class Controls {
     return { ...this.values };
   }
 
+  /** A slider's range in SI units (null: the defaults' range); the value is kept inside it. */
+  setRange(name, range) {
+    const { range: el, number, spec, field } = this.inputs[name];
+    const [lo, hi] = range || [field.defaultMin ?? field.min, field.defaultMax ?? field.max];
+    field.defaultMin ??= field.min;
+    field.defaultMax ??= field.max;
+    field.min = lo;
+    field.max = hi;
+    for (const e of [el, number]) { e.min = lo / spec.scale; e.max = hi / spec.scale; }
+    this._show(name, Math.min(hi, Math.max(lo, this.values[name])));
+  }
+
   /** Set some values programmatically (URL, reset, map click) and report one change. */
   set(values, source = "set") {
     for (const [name, si] of Object.entries(values)) {

@@ -3,6 +3,7 @@
 
 import { ApiError, clearMessage, requestJSON, showMessage } from "./api.js";
 import { Controls, paramsFromURL, writeURL } from "./controls.js";
+import { Options } from "./options.js";
 import { Panels } from "./panels.js";
 import { Session, newSessionId } from "./session.js";
 import { StabilityMap } from "./stability.js";
@@ -20,7 +21,7 @@ const state = (window.walkerDashboard = {
   t: 0, playing: true,
 });
 let inflight = null, gaitsInflight = null, timer = null, gaitsTimer = null;
-let controls, panels, session, map, viewer;
+let controls, panels, session, map, viewer, options;
 let dragging = false; // a slider's thumb is held down
 const SLIDER_KEYS = new Set(["ArrowLeft", "ArrowRight", "ArrowUp", "ArrowDown", "PageUp", "PageDown", "Home", "End"]);
 
@@ -32,9 +33,14 @@ function fail(err) {
   showMessage(err instanceof Error ? err.message : String(err));
 }
 
+/** The request for the current sliders and options (throws an Error naming a bad option). */
 function simulateBody(p) {
-  return { touchdown_angle: p.touchdown_angle, stiffness: p.stiffness, energy: p.energy,
-           duration: p.duration, sample_dt: SAMPLE_DT };
+  const body = { touchdown_angle: p.touchdown_angle, stiffness: p.stiffness, energy: p.energy,
+                 duration: p.duration, sample_dt: SAMPLE_DT };
+  const { start, ground } = options.request();
+  if (start) body.start = start;
+  if (ground) body.ground = ground;
+  return body;
 }
 
 function schedule(delay) {
@@ -72,8 +78,9 @@ async function runFigures() {
   const params = controls.params();
   const t0 = performance.now();
   try {
+    const body = simulateBody(params);
     const res = await requestJSON(`/api/figures?session=${state.sid}&seq=${seq}&px=${panels.pixels()}`, {
-      method: "POST", body: simulateBody(params), signal: controller.signal });
+      method: "POST", body, signal: controller.signal });
     const t1 = performance.now();
     if (seq < state.applied) return; // a newer answer is already shown
     state.applied = seq;
@@ -116,7 +123,9 @@ function showReadout(res) {
   out.className = `outcome ${cls}`;
   out.dataset.status = res.status;
   const m = res.metrics;
+  const kinds = { walking: "walking", running: "running", mixed: "mixed (walking and running)", none: "no step" };
   const rows = [
+    ["gait", kinds[res.gait] || res.gait],
     ["mean speed", fmt(m.mean_speed, 4, "m/s")], ["max speed", fmt(m.max_speed, 4, "m/s")],
     ["step duration", fmt(m.mean_step_duration, 4, "s")], ["step length", fmt(m.mean_step_length, 4, "m")],
     ["double support", m.double_support_fraction === null ? "-" : `${(100 * m.double_support_fraction).toFixed(1)} %`],
@@ -132,18 +141,16 @@ function showReadout(res) {
 async function runGaits(params, seq) {
   if (gaitsInflight) gaitsInflight.abort();
   const controller = (gaitsInflight = new AbortController());
-  const body = { touchdown_angle: params.touchdown_angle, stiffness: params.stiffness, energy: params.energy };
   $("stability").textContent = "searching for periodic gaits...";
   try {
-    const [gaits, fig] = await Promise.all([
-      requestJSON("/api/gaits", { method: "POST", body: { ...body, convergence: true }, signal: controller.signal }),
-      requestJSON(`/api/figures/gaits?px=${panels.pixels()}`, { method: "POST", body: simulateBody(params), signal: controller.signal })
-        .catch((err) => { if (err.name === "AbortError") throw err; return null; }),
-    ]);
+    // the periodic gaits (walking and running), the one this run (from its own start)
+    // converges to, and Figure 7 around it
+    const fig = await requestJSON(`/api/figures/gaits?px=${panels.pixels()}`, {
+      method: "POST", body: simulateBody(params), signal: controller.signal });
     if (seq !== state.applied) return;
-    state.gaits = gaits;
-    showStability(gaits);
-    if (fig && fig.fig7) await panels.renderOne("fig7", fig.fig7);
+    state.gaits = fig;
+    showStability(fig);
+    if (fig.fig7) await panels.renderOne("fig7", fig.fig7);
   } catch (err) {
     if (err.name === "AbortError") return;
     $("stability").textContent = err instanceof ApiError ? err.message : String(err);
@@ -159,13 +166,13 @@ function showStability(res) {
   }
   const conv = res.convergence;
   const rows = gaits.map((g, i) => `<tr class="${g.stable ? "stable" : ""}"><td>${i + 1}</td>
-    <td>${g.symmetric ? "symmetric" : "asymmetric"}</td><td>${fmt(g.spectral_radius, 4)}</td>
+    <td>${g.kind || "walking"}, ${g.symmetric ? "sym." : "asym."}</td><td>${fmt(g.spectral_radius, 4)}</td>
     <td>${g.stable ? "stable" : "unstable"}</td></tr>`).join("");
-  let verdict = "The run from the assignment's start does not settle on any of them.";
+  let verdict = "This run does not settle on any of them.";
   if (conv && conv.gait_index !== null && conv.gait_index !== undefined) {
     const g = gaits[conv.gait_index];
     const after = conv.converged_after_steps;
-    verdict = `The run converges to gait ${conv.gait_index + 1} (${g.stable ? "stable" : "unstable"}, ${g.symmetric ? "symmetric" : "asymmetric"})${after !== null && after !== undefined ? ` after ${after} steps` : ""}.`;
+    verdict = `The run converges to gait ${conv.gait_index + 1} (${g.kind || "walking"}, ${g.stable ? "stable" : "unstable"}, ${g.symmetric ? "symmetric" : "asymmetric"})${after !== null && after !== undefined ? ` after ${after} steps` : ""}.`;
   }
   el.innerHTML = `<table><caption class="sr-only">periodic gaits at these parameters</caption><tr><th scope="col">gait</th><th scope="col">kind</th><th scope="col" title="spectral radius of the step map: below 1 is stable">rho</th><th scope="col">verdict</th></tr>${rows}</table><p id="verdict">${verdict}</p>`;
 }
@@ -245,14 +252,40 @@ async function main() {
     map.setParams(params);
     schedule(source === "slider" ? SLIDER_DEBOUNCE_MS : 0);
   });
-  $("reset").addEventListener("click", () => controls.set(controls.defaults(), "reset"));
+  options = new Options(defaults.presets || {}, (source) => {
+    options.writeURL();
+    if (source === "start") {
+      // the preset's parameters; the energy slider gets a range that holds them
+      controls.setRange("energy", options.energyRange());
+      const p = options.preset().params;
+      controls.set({ touchdown_angle: p.touchdown_angle, stiffness: p.stiffness, energy: p.energy }, "preset");
+    } else {
+      schedule(0);
+    }
+  });
+  $("reset").addEventListener("click", () => {
+    $("start-kind").value = "walking";
+    $("ground-kind").value = "flat";
+    $("ground-kind").dispatchEvent(new Event("change"));
+    controls.setRange("energy", null);
+    controls.set(controls.defaults(), "reset");
+  });
   bindProjector();
   bindPlayback();
   bindViewerHold();
   paceFrames();
+  const optionProblems = options.fromURL();
+  controls.setRange("energy", options.energyRange());
   const { values, problems } = paramsFromURL(controls);
+  problems.push(...optionProblems);
   if (problems.length) state.notice = problems.join("; ");
-  controls.set(values, "url");
+  if (options.start() === "running") {  // the preset's parameters unless the URL names them
+    const p = options.preset().params;
+    const preset = { touchdown_angle: p.touchdown_angle, stiffness: p.stiffness, energy: p.energy };
+    controls.set({ ...preset, ...values }, "url");
+  } else {
+    controls.set(values, "url");
+  }
   addEventListener("pagehide", () => session.close());
 }
 

@@ -45,6 +45,7 @@ export class StabilityMap {
     return {
       kind: "angle_stiffness",
       energy: params.energy,
+      gaits: document.getElementById("map-gaits").value,
       touchdown_angles: parseAxis(document.getElementById("map-angles").value, "map angles", 1, "deg"),
       stiffnesses: parseAxis(document.getElementById("map-stiffness").value, "map stiffness", 1000, "kN/m"),
     };

@@ -47,7 +47,12 @@ CSP = (
 #: loader that decompresses the client with WebAssembly and inserts it as an inline module, so
 #: inline scripts and WebAssembly compilation are allowed there (still nothing from elsewhere;
 #: the page is a static file of the viser package, with no content from requests).
-VISER_CSP = CSP.replace("script-src 'self'", "script-src 'self' 'unsafe-inline' 'wasm-unsafe-eval'")
+#: (Also connect-src data: and 'unsafe-eval': viser fetches its own WebAssembly and environment
+#: map as data: URLs, and its WebAssembly glue builds a function from a string; without them the
+#: page logs errors and lights the scene without its environment map.)
+VISER_CSP = CSP.replace(
+    "script-src 'self'", "script-src 'self' 'unsafe-inline' 'unsafe-eval' 'wasm-unsafe-eval'"
+).replace("connect-src 'self'", "connect-src 'self' data:")
 _HEADERS = [
     (b"x-content-type-options", b"nosniff"),
     (b"x-frame-options", b"SAMEORIGIN"),

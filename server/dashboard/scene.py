@@ -58,6 +58,7 @@ MASS_RGB = (31, 119, 180)
 FALL_RGB = (230, 120, 0)
 TOUCHDOWN_RGB = (230, 159, 0)  # Okabe-Ito orange and sky blue: apart for colour-blind eyes
 TAKEOFF_RGB = (86, 180, 233)  # (tests/test_colours.py)
+GROUND_RGB = (120, 90, 60)  # the profile line of a step or rough ground
 
 
 _COIL_S = np.linspace(0.0, 1.0, COIL_TURNS * COIL_POINTS_PER_TURN + 1)
@@ -168,6 +169,7 @@ class WalkerDrawing:
             section_color=(150, 150, 150),
             shadow_opacity=0.0,
         )
+        self._draw_ground_profile(scene, traj, width)
         # The mass is a mesh whose vertices move, not a sphere whose position moves: viser
         # applies positions at once but vertex and line-point updates one render later, and a
         # moved sphere ran ahead of its springs and trail when the browser lags.
@@ -223,6 +225,26 @@ class WalkerDrawing:
         self._frame = 0
         self._trail_drawn = -math.inf
 
+    @staticmethod
+    def _draw_ground_profile(scene, traj, width: float) -> None:
+        """A step or rough ground as its profile line in the walker's plane (flat: the grid)."""
+        ground = getattr(traj, "ground", None)
+        if ground is None or not hasattr(ground, "profile"):
+            return
+        x, h = (np.asarray(a, float) for a in ground.profile())
+        if not len(x) or not np.any(np.abs(h) > 1e-9):
+            return
+        # piecewise constant (edges x, heights h: h[0] before x[0], h[i + 1] after x[i]): a
+        # staircase polyline from the grid's start to its end
+        x0, x1 = -5.0, width - 5.0
+        xs = np.concatenate([[x0], np.repeat(np.clip(x, x0, x1), 2), [x1]])
+        zs = np.repeat(h, 2)
+        pts = np.stack([xs, np.zeros(len(xs)), zs], axis=1).astype(np.float32)
+        segs = np.stack([pts[:-1], pts[1:]], axis=1)
+        scene.add_line_segments(
+            "/world/ground_profile", points=segs, colors=GROUND_RGB, thickness=0.02
+        )
+
     def _set_visible(self, handle, visible: bool) -> None:
         if self._visible.get(id(handle)) != visible:
             handle.visible = visible
@@ -239,7 +261,8 @@ class WalkerDrawing:
         self.mass.vertices = _SPHERE_VERTICES * MASS_RADIUS + mass.astype(np.float32)
         for leg in tr.legs:
             if leg.in_contact[i]:
-                foot = np.array([leg.foot_x[i], 0.0, 0.0])
+                foot_y = float(leg.foot_y[i]) if hasattr(leg, "foot_y") else 0.0
+                foot = np.array([leg.foot_x[i], 0.0, foot_y if math.isfinite(foot_y) else 0.0])
                 self.feet[leg.leg].position = foot
                 self._set_visible(self.feet[leg.leg], True)
             else:
