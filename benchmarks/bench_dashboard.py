@@ -113,10 +113,10 @@ def bench_latency(base: str, steps: int, playing: bool, gap: float) -> tuple[lis
         page.wait_for_function(
             "() => window.walkerDashboard && walkerDashboard.rendered >= 1", timeout=60_000
         )
-        page.wait_for_function("walkerDashboard.t > 0.3", timeout=60_000)  # 3D connected
+        page.wait_for_function("() => walkerDashboard.t > 0.3", timeout=60_000)  # 3D connected
         if not playing:
             page.click("#play")
-            page.wait_for_function("!walkerDashboard.playing", timeout=20_000)
+            page.wait_for_function("() => !walkerDashboard.playing", timeout=20_000)
         time.sleep(3.0)  # the page settles (gaits, frame pacing)
         page.evaluate(_PROBE)
         page.focus("#stiffness-range")
@@ -126,14 +126,14 @@ def bench_latency(base: str, steps: int, playing: bool, gap: float) -> tuple[lis
                 page.keyboard.press("ArrowRight")
                 time.sleep(0.05)
             page.wait_for_function(
-                "walkerDashboard.rendered >= walkerDashboard.seq", timeout=20_000
+                "() => walkerDashboard.rendered >= walkerDashboard.seq", timeout=120_000
             )
             time.sleep(gap + 1.0)
         latencies, timings = [], []
         for _ in range(steps):
             n = page.evaluate("__bench.rendered.length")
             page.keyboard.press(key)
-            page.wait_for_function(f"__bench.rendered.length > {n}", timeout=120_000)
+            page.wait_for_function(f"() => __bench.rendered.length > {n}", timeout=120_000)
             press, (_seq, done, timing) = page.evaluate(
                 "[__bench.presses.at(-1), __bench.rendered.at(-1)]"
             )

@@ -111,7 +111,10 @@ class Tab:
         return int(self.js("walkerDashboard.rendered"))
 
     def wait_rendered(self, seq: int) -> None:
-        self.page.wait_for_function(f"walkerDashboard.rendered >= {seq}", timeout=30_000)
+        # every panel drawn (those off screen are drawn when the page is idle)
+        self.page.wait_for_function(
+            f"() => window.walkerDashboard && walkerDashboard.renderedAll >= {seq}", timeout=30_000
+        )
 
     def slide(self, name: str, shown: float) -> None:
         """Move a range slider like a user does (input events), wait for the panels."""
@@ -262,7 +265,7 @@ def test_a_fall_is_a_result_in_the_readout_panels_and_scene(tab, base_url):
     tab.slide("touchdown_angle", 75)
     out = tab.page.inner_text("#outcome")
     assert out.startswith("fell after")
-    assert "fell at t" in tab.js("document.getElementById('fig3').layout.title.text")
+    assert "fell at t" in tab.page.inner_text("#fig3-title")  # the figure's title, as HTML
     detail = _own_state(tab)
     assert detail["status"] == "fell" and detail["outcome_label"]
 

@@ -84,7 +84,7 @@ def _open(browser, base_url, width, height, query=""):
         "() => window.walkerDashboard && walkerDashboard.renderedAll >= 1", timeout=60_000
     )
     page.wait_for_selector("#verdict", timeout=60_000)  # the gait search answered
-    page.wait_for_function("walkerDashboard.t > 0.3", timeout=60_000)  # the 3D view plays
+    page.wait_for_function("() => walkerDashboard.t > 0.3", timeout=60_000)  # the 3D view plays
     return context, page, errors
 
 
@@ -201,8 +201,8 @@ def test_other_figures_are_one_click_away(browser, base_url):
     try:
         page.get_by_role("link", name="More figures").click()
         page.wait_for_function(
-            "(() => { const r = document.getElementById('card-fig8').getBoundingClientRect();"
-            " return r.top >= 0 && r.bottom <= innerHeight; })()",
+            "() => { const r = document.getElementById('card-fig8').getBoundingClientRect();"
+            " return r.top >= 0 && r.bottom <= innerHeight; }",
             timeout=10_000,
         )
         for key in ("fig5", "fig6", "fig8", "fig9"):
@@ -217,7 +217,7 @@ def test_projector_toggle_is_kept_in_the_url_and_still_fits(browser, base_url):
         font = "document.getElementById('fig4')._fullLayout.font.size"
         normal = page.evaluate(font)
         page.get_by_label("Projector").check()
-        page.wait_for_function(f"{font} > {normal}", timeout=10_000)
+        page.wait_for_function(f"() => {font} > {normal}", timeout=10_000)
         assert "projector=1" in page.evaluate("location.search")
         assert page.evaluate("document.body.classList.contains('projector')")
         width = "document.getElementById('fig4').data[0].line.width"
@@ -264,7 +264,7 @@ def test_every_control_is_named_and_reachable_by_keyboard(browser, base_url):
         seq = page.evaluate("walkerDashboard.rendered")
         page.focus("#stiffness-range")
         page.keyboard.press("ArrowRight")
-        page.wait_for_function(f"walkerDashboard.rendered > {seq}", timeout=20_000)
+        page.wait_for_function(f"() => walkerDashboard.rendered > {seq}", timeout=20_000)
         assert page.input_value("#stiffness-number") == "10.5"
         spoken = page.get_attribute("#stiffness-range", "aria-valuetext")
         assert spoken == "10.5 kilonewtons per metre"
