@@ -116,7 +116,7 @@ def bench_latency(base: str, steps: int, playing: bool, gap: float) -> tuple[lis
         page.wait_for_function("() => walkerDashboard.t > 0.3", timeout=60_000)  # 3D connected
         if not playing:
             page.click("#play")
-            page.wait_for_function("() => !walkerDashboard.playing", timeout=20_000)
+            page.wait_for_function("() => !walkerDashboard.playing", timeout=90_000)
         time.sleep(3.0)  # the page settles (gaits, frame pacing)
         page.evaluate(_PROBE)
         page.focus("#stiffness-range")

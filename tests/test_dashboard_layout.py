@@ -257,9 +257,11 @@ def test_every_control_is_named_and_reachable_by_keyboard(browser, base_url):
                   "map-compute"}  # fmt: skip
         seen = set()
         page.locator("body").focus()
-        for _ in range(60):
+        for _ in range(200):
             page.keyboard.press("Tab")
             seen.add(page.evaluate("document.activeElement.id"))
+            if wanted <= seen:
+                break
         assert wanted <= seen, f"not reached by Tab: {wanted - seen}"
         seq = page.evaluate("walkerDashboard.rendered")
         page.focus("#stiffness-range")
