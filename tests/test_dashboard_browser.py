@@ -123,7 +123,7 @@ class Tab:
             f"(() => {{ const r = document.getElementById('{name}-range'); r.value = {shown};"
             " r.dispatchEvent(new Event('input')); })()"
         )
-        self.page.wait_for_function(f"walkerDashboard.seq > {before}", timeout=20_000)
+        self.page.wait_for_function(f"() => walkerDashboard.seq > {before}", timeout=20_000)
         self.wait_rendered(int(self.js("walkerDashboard.seq")))
 
     def value(self, name: str) -> float:
@@ -163,7 +163,7 @@ def _non_blank_fraction(png: bytes) -> float:
 def test_page_loads_clean_offline_with_a_live_scene_and_full_panels(tab, base_url):
     page = tab.page
     # the viser client connected through the relay, and its scene animates
-    page.wait_for_function("walkerDashboard.t > 0.3", timeout=30_000)
+    page.wait_for_function("() => walkerDashboard.t > 0.3", timeout=30_000)
     time.sleep(2.0)  # let SwiftShader draw a few frames
     shot = page.locator("#viewer").screenshot()
     SHOTS.mkdir(parents=True, exist_ok=True)
@@ -241,7 +241,7 @@ def test_bad_input_gets_a_message_naming_the_field_and_range(tab):
     # a bad URL value is reported too, and the page still works
     page = tab.context.new_page()
     page.goto(tab.page.url.split("?")[0] + "?energy=abc")
-    page.wait_for_function("walkerDashboard.rendered >= 1", timeout=30_000)
+    page.wait_for_function("() => walkerDashboard.rendered >= 1", timeout=30_000)
     assert "energy" in page.inner_text("#message")
     page.close()
 
@@ -272,7 +272,7 @@ def test_a_fall_is_a_result_in_the_readout_panels_and_scene(tab, base_url):
 
 def test_playback_pause_seek_by_clicking_a_panel_and_cursor_follows(tab):
     tab.page.click("#play")  # pause
-    tab.page.wait_for_function("!walkerDashboard.playing", timeout=15_000)
+    tab.page.wait_for_function("() => !walkerDashboard.playing", timeout=15_000)
     box = tab.js(
         "(() => { const el = document.getElementById('fig4'); const xa = el._fullLayout.xaxis;"
         " const ya = el._fullLayout.yaxis; const r = el.getBoundingClientRect();"
@@ -281,9 +281,12 @@ def test_playback_pause_seek_by_clicking_a_panel_and_cursor_follows(tab):
         "         r.top + ya._offset + ya.l2p(el.data[0].y[i]), el.data[0].x[i]]; })()"
     )
     tab.page.mouse.click(box[0], box[1])
-    tab.page.wait_for_function(f"Math.abs(walkerDashboard.t - {box[2]}) < 0.05", timeout=15_000)
     tab.page.wait_for_function(
-        "Math.abs(document.querySelector('#fig5 .cursor').dataset.x - walkerDashboard.t) < 0.02",
+        f"() => Math.abs(walkerDashboard.t - {box[2]}) < 0.05", timeout=15_000
+    )
+    tab.page.wait_for_function(
+        "() => Math.abs(document.querySelector('#fig5 .cursor').dataset.x"
+        " - walkerDashboard.t) < 0.02",
         timeout=15_000,
     )
     t_paused = tab.js("walkerDashboard.t")
@@ -291,7 +294,7 @@ def test_playback_pause_seek_by_clicking_a_panel_and_cursor_follows(tab):
     assert tab.js("walkerDashboard.t") == t_paused  # paused stays paused
     tab.page.select_option("#speed", "4")
     tab.page.click("#play")
-    tab.page.wait_for_function(f"walkerDashboard.t > {t_paused} + 1.0", timeout=20_000)
+    tab.page.wait_for_function(f"() => walkerDashboard.t > {t_paused} + 1.0", timeout=20_000)
 
 
 def test_downloads_trajectory_csv_json_and_3d_animation_html(tab, browser, tmp_path):
@@ -356,7 +359,7 @@ def test_two_tabs_stay_independent(browser, base_url):
     try:
         a.slide("stiffness", 20)
         a.page.click("#play")  # pause a only
-        a.page.wait_for_function("!walkerDashboard.playing", timeout=15_000)
+        a.page.wait_for_function("() => !walkerDashboard.playing", timeout=15_000)
         da, db = _own_state(a), _own_state(b)
         assert da["params"]["stiffness"] == 20000.0 and db["params"]["stiffness"] == 10000.0
         assert not da["playing"] and db["playing"]
@@ -388,7 +391,7 @@ def test_clicking_a_stability_map_cell_sets_the_sliders(tab):
     tab.page.route("**/api/figures/stability-map/stand-in?*", lambda r: r.fulfill(json=fig))
     tab.page.click("#map-compute")
     tab.page.wait_for_function(
-        "document.getElementById('stability-map').data?.length >= 3", timeout=20_000
+        "() => document.getElementById('stability-map').data?.length >= 3", timeout=20_000
     )
     assert "3 of 6 cells stable" in tab.page.inner_text("#map-status")
     xy = tab.js(
