@@ -394,6 +394,7 @@ def test_clicking_a_stability_map_cell_sets_the_sliders(tab):
         "() => document.getElementById('stability-map').data?.length >= 3", timeout=20_000
     )
     assert "3 of 6 cells stable" in tab.page.inner_text("#map-status")
+    tab.page.locator("#stability-map").scroll_into_view_if_needed()  # below the first screen
     xy = tab.js(
         "(() => { const el = document.getElementById('stability-map'); const f = el._fullLayout;"
         " const r = el.getBoundingClientRect();"
