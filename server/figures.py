@@ -47,7 +47,7 @@ import numpy as np
 
 LEG_COLOURS = {1: "#d62728", 2: "#000000"}  # leg 1 red, leg 2 black (assignment Figure 3)
 MASS_COLOUR = "#1f77b4"
-TOTAL_COLOUR = "#2ca02c"
+TOTAL_COLOUR = "#000000"  # not green: green and orange merge for red-blind readers
 FONT = {"family": "Inter, system-ui, sans-serif", "size": 12}
 
 
@@ -237,13 +237,16 @@ def _fig3(traj, s, t, legs, note: str) -> dict:
                 )
             )
     layout = _base_layout(
-        "Figure 3: trajectory and spring force of each leg" + note,
-        xaxis=_axis("x (m)", anchor="y", range=_span(traj.x)),
-        yaxis=_axis("y (m)", domain=[0.72, 1.0], anchor="x"),
+        "Figure 3: trajectory y(x), and each leg's spring force, horizontal Fx and vertical Fy"
+        + note,
+        # the path's x unit on its last tick ("10 m"), not an axis title: it leaves the gap to
+        # the force plot to the tick labels, so nothing overlaps on a short screen
+        xaxis=_axis("", anchor="y", range=_span(traj.x), ticksuffix=" m", showticksuffix="last"),
+        yaxis=_axis("y (m)", domain=[0.74, 1.0], anchor="x"),
         xaxis2=_axis("", anchor="y2", matches="x3", showticklabels=False),
-        yaxis2=_axis("horizontal force (N)", domain=[0.37, 0.61], anchor="x2"),
+        yaxis2=_axis("Fx (N)", domain=[0.36, 0.6], anchor="x2"),
         xaxis3=_axis("t (s)", anchor="y3", range=_span(t)),
-        yaxis3=_axis("vertical force (N)", domain=[0.0, 0.28], anchor="x3"),
+        yaxis3=_axis("Fy (N)", domain=[0.0, 0.24], anchor="x3"),
         meta={
             "cursor": [
                 {"axis": "x", "kind": "position"},
@@ -252,7 +255,6 @@ def _fig3(traj, s, t, legs, note: str) -> dict:
             ]
         },
     )
-    layout["xaxis"]["title"]["standoff"] = 2
     layout["margin"] = {"l": 64, "r": 16, "t": 56, "b": 40}
     return {"data": data, "layout": layout}
 
@@ -280,7 +282,7 @@ def _fig4(traj, s, t, note: str) -> dict:
                 "x": [float(traj.t[i])],
                 "y": [float(traj.dx[i])],
                 "name": f"max {m.max_speed:.4f} m/s",
-                "marker": {"color": "#9467bd", "size": 9, "symbol": "diamond"},
+                "marker": {"color": "#000000", "size": 9, "symbol": "diamond"},
             }
         )
     layout = _base_layout(
@@ -327,8 +329,18 @@ def _fig7(traj, s, gaits, convergence, note: str) -> dict:
     if gait is not None and getattr(gait, "trajectory", None) is not None:
         g = gait.trajectory
         after = getattr(convergence, "converged_after_steps", None)
-        label = "limit cycle (periodic gait" + (f", reached after {after} steps)" if after else ")")
-        data.append(_line(g.y, g.dy, label, LEG_COLOURS[1], 2.6))
+        reached = f"reached after {after} steps" if after else "reached"
+        data.append(
+            _line(
+                g.y,
+                g.dy,
+                "limit cycle",
+                LEG_COLOURS[1],
+                2.6,
+                hovertemplate=f"limit cycle of gait {convergence.gait_index + 1} ({reached})"
+                "<br>y %{x:.4f} m, dy %{y:.4f} m/s<extra></extra>",
+            )
+        )
     else:
         i0, i1 = _last_step_window(traj)
         if traj.status == "completed" and len(_touchdowns(traj)) >= 2:
@@ -342,27 +354,40 @@ def _fig7(traj, s, gaits, convergence, note: str) -> dict:
                     customdata=traj.t[i0 : i1 + 1],
                 )
             )
+    shown_groups: set[str] = set()
     for k, g in enumerate(gaits or []):
         chosen = g is gait
+        kind = "stable" if g.stable else "unstable"
+        group = "reached" if chosen else kind
+        label = (
+            f"gait {k + 1} reached (rho {float(g.spectral_radius):.3f})"
+            if chosen
+            else f"{kind} gaits"
+        )
         data.append(
             {
                 "type": "scatter",
                 "mode": "markers",
                 "x": [float(g.y)],
                 "y": [float(g.dy)],
-                "name": (
+                "name": label,
+                "legendgroup": group,
+                "showlegend": group not in shown_groups,
+                "meta": {"gait": k + 1, "stable": bool(g.stable)},
+                "hovertemplate": (
                     ("apex of running" if getattr(g, "kind", "walking") == "running" else "VLO of")
-                    + f" gait {k + 1}: rho = {float(g.spectral_radius):.3f}"
-                    + (" (stable)" if g.stable else " (unstable)")
+                    + f" gait {k + 1}: rho = {float(g.spectral_radius):.3f} ({kind})"
+                    + "<br>y %{x:.4f} m, dy %{y:.4f} m/s<extra></extra>"
                 ),
                 "marker": {
                     "size": 12 if chosen else 9,
                     "symbol": "star" if chosen else "circle-open",
-                    "color": "#2ca02c" if g.stable else "#7f7f7f",
+                    "color": "#e69f00" if g.stable else "#7f7f7f",  # not green: red-blind
                     "line": {"width": 1.5, "color": "#000"},
                 },
             }
         )
+        shown_groups.add(group)
     if not gaits and len(traj.vlo.t):
         data.append(
             {
@@ -374,7 +399,7 @@ def _fig7(traj, s, gaits, convergence, note: str) -> dict:
                 "marker": {
                     "size": 10,
                     "symbol": "star",
-                    "color": "#2ca02c",
+                    "color": "#e69f00",
                     "line": {"width": 1, "color": "#000"},
                 },
             }

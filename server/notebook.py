@@ -69,13 +69,18 @@ def _check_trajectory(traj) -> None:
 
 
 def report_figures(
-    params=None, duration: float = 100.0, map_size: int = 0, robustness_map_size: int = 0
+    params=None,
+    duration: float = 100.0,
+    map_size: int = 0,
+    robustness_map_size: int = 0,
+    branches: bool = False,
 ) -> dict:
     """The figures of `walker report` as plotly Figures: Figures 3-9 of a `duration` s run, with
     Figures 3, 5 and 6 over its first 10 s as in the assignment, and "map" (a map_size x
     map_size stability map around the parameters) when map_size > 0, and "rmap" (the report's
     robustness map, robustness_map_size cells a side; slow: a step-down experiment per cell)
-    when robustness_map_size > 0. params: a WalkerParams (default: the assignment's). Built by
+    when robustness_map_size > 0, and "branches" (the gait branches along the touchdown angle,
+    +- 8 deg) when branches is true. params: a WalkerParams (default: the assignment's). Built by
     `server.report.build_report`, the report's own code (its robustness experiments are left
     out: they are numbers, not figures)."""
     from walker_core import WalkerParams
@@ -84,7 +89,7 @@ def report_figures(
 
     params = WalkerParams() if params is None else params
     report = build_report(params, duration=duration, map_size=map_size, robustness=False,
-                          robustness_map_size=robustness_map_size)  # fmt: skip
+                          robustness_map_size=robustness_map_size, branches=branches)  # fmt: skip
     return {key: as_plotly(fig, HEIGHTS.get(key, DEFAULT_HEIGHT))
             for key, fig in report.figures.items()}  # fmt: skip
 

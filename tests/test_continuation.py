@@ -1,9 +1,7 @@
 """Gait branches: continuation, bifurcations (each checked by its definition), period-2 gaits
 (against an independent scipy `solve_ivp` step map), branch switching."""
 
-import importlib.util
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,18 +18,10 @@ from walker_core.continuation import (
 )
 from walker_core.gaits import eigenvalues_of, floquet_jacobian
 
-ROOT = Path(__file__).resolve().parents[1]
+from .reference_step import scipy_vlo_step
+
 P65 = WalkerParams(touchdown_angle=65.0, stiffness=17_500.0, energy=816.0)
 K20 = WalkerParams(touchdown_angle=77.0, stiffness=20_000.0, energy=816.0)
-
-
-def _scipy_step():
-    """The benchmarks' independent VLO step map (scipy solve_ivp DOP853 at 1e-10, phase by
-    phase, no walker_core integration)."""
-    spec = importlib.util.spec_from_file_location("_scipy_step", ROOT / "benchmarks/_scipy_step.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module.scipy_vlo_step
 
 
 @pytest.fixture(scope="module")
@@ -101,7 +91,7 @@ def test_period2_gait_at_65_deg_matches_an_independent_scipy_reference():
     s0, s1 = g.steps
     assert math.hypot(s0.y - s1.y, s0.dy - s1.dy) > 1e-3
     assert abs(g.step_duration - 0.5 * (s0.duration + s1.duration)) < 1e-15
-    step = _scipy_step()
+    step = scipy_vlo_step  # tests/reference_step.py: scipy solve_ivp, no walker_core physics
     par, energy = P65.as_array(), P65.energy
 
     def two_steps(s):

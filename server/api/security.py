@@ -45,11 +45,13 @@ CSP = (
 )
 #: The viser client page (/viser/): the same, except that its single-file build is one inline
 #: loader that decompresses the client with WebAssembly and inserts it as an inline module, so
-#: inline scripts and WebAssembly compilation are allowed there, and it fetches its own
-#: embedded data: URLs (still nothing from elsewhere; the page is a static file of the viser
-#: package, with no content from requests).
+#: inline scripts and WebAssembly compilation are allowed there (still nothing from elsewhere;
+#: the page is a static file of the viser package, with no content from requests).
+#: (Also connect-src data: and 'unsafe-eval': viser fetches its own WebAssembly and environment
+#: map as data: URLs, and its WebAssembly glue builds a function from a string; without them the
+#: page logs errors and lights the scene without its environment map; blob: for its workers.)
 VISER_CSP = CSP.replace(
-    "script-src 'self'", "script-src 'self' 'unsafe-inline' 'wasm-unsafe-eval'"
+    "script-src 'self'", "script-src 'self' 'unsafe-inline' 'unsafe-eval' 'wasm-unsafe-eval'"
 ).replace("connect-src 'self'", "connect-src 'self' data: blob:")
 _HEADERS = [
     (b"x-content-type-options", b"nosniff"),

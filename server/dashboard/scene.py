@@ -44,6 +44,9 @@ COIL_POINTS_PER_TURN = 10
 COIL_RADIUS = 0.035  # m
 MASS_RADIUS = 0.08  # m
 NO_SHADOW = {"cast_shadow": False, "receive_shadow": False}  # shadows cost a lot in software GL
+CAMERA_FOV_DEG = 45.0  # vertical
+CAMERA_POSITION = (0.45, -2.0, 0.85)  # m, the mass is at x = 0 (the world moves under it)
+CAMERA_LOOK_AT = (0.3, 0.0, 0.48)
 
 
 def _rgb(hex_colour: str) -> tuple[int, int, int]:
@@ -54,8 +57,9 @@ def _rgb(hex_colour: str) -> tuple[int, int, int]:
 LEG_RGB = {leg: _rgb(c) for leg, c in LEG_COLOURS.items()}
 MASS_RGB = (31, 119, 180)
 FALL_RGB = (230, 120, 0)
-TOUCHDOWN_RGB = (44, 160, 44)
-TAKEOFF_RGB = (255, 127, 14)
+TOUCHDOWN_RGB = (230, 159, 0)  # Okabe-Ito orange and sky blue: apart for colour-blind eyes
+TAKEOFF_RGB = (86, 180, 233)  # (tests/test_colours.py)
+GROUND_RGB = (120, 90, 60)  # the profile line of a step or rough ground
 
 
 _COIL_S = np.linspace(0.0, 1.0, COIL_TURNS * COIL_POINTS_PER_TURN + 1)
@@ -97,6 +101,38 @@ def add_terrain(scene, traj, x_from: float, x_to: float) -> float:
     scene.add_mesh_simple("/world/terrain", vertices, faces, color=TERRAIN_RGB,
                           flat_shading=True, cast_shadow=False, receive_shadow=False)  # fmt: skip
     return bottom - 0.001
+
+
+def unit_icosphere(subdivisions: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (V, 3) on the unit sphere and triangles (F, 3) of a subdivided icosahedron."""
+    g = (1.0 + math.sqrt(5.0)) / 2.0
+    verts = [(-1, g, 0), (1, g, 0), (-1, -g, 0), (1, -g, 0), (0, -1, g), (0, 1, g),
+             (0, -1, -g), (0, 1, -g), (g, 0, -1), (g, 0, 1), (-g, 0, -1), (-g, 0, 1)]  # fmt: skip
+    faces = [(0, 11, 5), (0, 5, 1), (0, 1, 7), (0, 7, 10), (0, 10, 11), (1, 5, 9), (5, 11, 4),
+             (11, 10, 2), (10, 7, 6), (7, 1, 8), (3, 9, 4), (3, 4, 2), (3, 2, 6), (3, 6, 8),
+             (3, 8, 9), (4, 9, 5), (2, 4, 11), (6, 2, 10), (8, 6, 7), (9, 8, 1)]  # fmt: skip
+    points = [np.array(v, float) / np.linalg.norm(v) for v in verts]
+    middle: dict[tuple[int, int], int] = {}  # edge -> index of its midpoint
+
+    def mid(a: int, b: int) -> int:
+        key = (min(a, b), max(a, b))
+        if key not in middle:
+            m = points[a] + points[b]
+            points.append(m / np.linalg.norm(m))
+            middle[key] = len(points) - 1
+        return middle[key]
+
+    for _ in range(subdivisions):
+        middle.clear()
+        new_faces = []
+        for a, b, c in faces:
+            ab, bc, ca = mid(a, b), mid(b, c), mid(c, a)
+            new_faces += [(a, ab, ca), (b, bc, ab), (c, ca, bc), (ab, bc, ca)]
+        faces = new_faces
+    return np.array(points, np.float32), np.array(faces, np.int32)
+
+
+_SPHERE_VERTICES, _SPHERE_FACES = unit_icosphere(1)
 
 
 def coil_segments(foot: np.ndarray, mass: np.ndarray, rest_length: float) -> np.ndarray:
@@ -171,8 +207,16 @@ class WalkerDrawing:
             section_color=(150, 150, 150),
             shadow_opacity=0.0,
         )
-        self.mass = scene.add_icosphere(
-            "/world/mass", radius=MASS_RADIUS, color=MASS_RGB, **NO_SHADOW
+        self._draw_ground_profile(scene, traj, width)
+        # The mass is a mesh whose vertices move, not a sphere whose position moves: viser
+        # applies positions at once but vertex and line-point updates one render later, and a
+        # moved sphere ran ahead of its springs and trail when the browser lags.
+        self.mass = scene.add_mesh_simple(
+            "/world/mass",
+            vertices=_SPHERE_VERTICES * MASS_RADIUS,
+            faces=_SPHERE_FACES,
+            color=MASS_RGB,
+            **NO_SHADOW,
         )
         self.legs = {}
         self.feet = {}
@@ -219,6 +263,26 @@ class WalkerDrawing:
         self._frame = 0
         self._trail_drawn = -math.inf
 
+    @staticmethod
+    def _draw_ground_profile(scene, traj, width: float) -> None:
+        """A step or rough ground as its profile line in the walker's plane (flat: the grid)."""
+        ground = getattr(traj, "ground", None)
+        if ground is None or not hasattr(ground, "profile"):
+            return
+        x, h = (np.asarray(a, float) for a in ground.profile())
+        if not len(x) or not np.any(np.abs(h) > 1e-9):
+            return
+        # piecewise constant (edges x, heights h: h[0] before x[0], h[i + 1] after x[i]): a
+        # staircase polyline from the grid's start to its end
+        x0, x1 = -5.0, width - 5.0
+        xs = np.concatenate([[x0], np.repeat(np.clip(x, x0, x1), 2), [x1]])
+        zs = np.repeat(h, 2)
+        pts = np.stack([xs, np.zeros(len(xs)), zs], axis=1).astype(np.float32)
+        segs = np.stack([pts[:-1], pts[1:]], axis=1)
+        scene.add_line_segments(
+            "/world/ground_profile", points=segs, colors=GROUND_RGB, thickness=0.02
+        )
+
     def _set_visible(self, handle, visible: bool) -> None:
         if self._visible.get(id(handle)) != visible:
             handle.visible = visible
@@ -232,10 +296,11 @@ class WalkerDrawing:
         i = min(max(int(round(t / self.dt)), 0), n - 1)
         mass = np.array([tr.x[i], 0.0, tr.y[i]])
         self.world.position = (-float(tr.x[i]), 0.0, 0.0)
-        self.mass.position = mass
+        self.mass.vertices = _SPHERE_VERTICES * MASS_RADIUS + mass.astype(np.float32)
         for leg in tr.legs:
             if leg.in_contact[i]:
-                foot = np.array([leg.foot_x[i], 0.0, leg.foot_y[i]])
+                foot_y = float(leg.foot_y[i]) if hasattr(leg, "foot_y") else 0.0
+                foot = np.array([leg.foot_x[i], 0.0, foot_y if math.isfinite(foot_y) else 0.0])
                 self.feet[leg.leg].position = foot
                 self._set_visible(self.feet[leg.leg], True)
             else:
@@ -467,8 +532,11 @@ class SceneHost:
         self.server.scene.set_up_direction("+z")
         self.server.gui.main_panel.minimize()
         self.server.scene.configure_default_lights(cast_shadow=False)  # software GL: keep it light
-        self.server.initial_camera.position = (0.75, -2.2, 1.05)
-        self.server.initial_camera.look_at = (0.3, 0.0, 0.55)
+        # side view, a little from above and ahead; the walker (1 m) fills about 60% of the
+        # view's height, and the world moving under it keeps it framed
+        self.server.initial_camera.fov = math.radians(CAMERA_FOV_DEG)
+        self.server.initial_camera.position = CAMERA_POSITION
+        self.server.initial_camera.look_at = CAMERA_LOOK_AT
         self.server.on_client_connect(self._on_connect)
         self.server.on_client_disconnect(self._on_disconnect)
         self._stop.clear()
