@@ -106,6 +106,15 @@ def robustness_map_figure(robustness_map, marker=None) -> Any:
     return as_plotly(_figures.robustness_map_figure(robustness_map, marker=marker), HEIGHTS["map"])
 
 
+def branch_diagram_figure(branches, quantity: str = "y", marker: float | None = None) -> Any:
+    """The bifurcation diagram of `walker_core.GaitBranch`es (VLO height y or mean "speed"
+    against the branch parameter; stable solid, unstable dashed, bifurcations marked) as a
+    plotly Figure, drawn by `server.figures.branch_diagram_figure` (as in `walker branches`, the
+    dashboard and the report); marker: a parameter value drawn as a dotted line."""
+    figure = _figures.branch_diagram_figure(list(branches), quantity, marker=marker)
+    return as_plotly(figure, HEIGHTS["map"])
+
+
 def animation_html(traj) -> str:
     """The run's 3D animation as one self-contained HTML document: the dashboard's download
     (`server.dashboard.sessions._export_html`), with the same limits (the run's first

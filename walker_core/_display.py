@@ -613,3 +613,42 @@ def html_robustness_map(m: Any, modes: Sequence[str]) -> str:
         table(grid, caption="grid"),
         table(_mode_counts(m, modes), header=["failure just above the limit", "cells"]),
     )
+
+
+# ----- GaitBranch ----------------------------------------------------------------------------
+
+
+def _branch_summary(b: Any) -> str:
+    values = np.asarray(b.parameter_values, dtype=float)
+    span = _span(values, b.unit) if len(values) else "-"
+    stable = ", ".join(f"{num(lo, b.unit, 6)} to {num(hi, b.unit, 6)}"
+                       for lo, hi in b.stable_intervals()) or "none"  # fmt: skip
+    return f"period {b.period}, {len(values)} points along {b.parameter} {span}; stable {stable}"
+
+
+def _bifurcation_rows(b: Any) -> list[tuple[str, str, str]]:
+    return [(bif.kind, num(bif.parameter_value, b.unit, 8), eigenvalues(bif.multipliers))
+            for bif in b.bifurcations]  # fmt: skip
+
+
+def text_branch(b: Any) -> str:
+    bifs = "; ".join(f"{k} at {v}" for k, v, _ in _bifurcation_rows(b)) or "none"
+    ends = ", ".join(f"{e.reason}{' (' + e.outcome + ')' if e.outcome else ''} at "
+                     f"{num(e.parameter_value, b.unit, 6)}" for e in b.ends)  # fmt: skip
+    return lines(
+        f"GaitBranch: {_branch_summary(b)}",
+        f"  {params_line(b.base_params)}",
+        f"  bifurcations: {bifs}",
+        f"  ends: {ends}",
+    )
+
+
+def html_branch(b: Any) -> str:
+    ends = [(e.reason, e.outcome or "-", num(e.parameter_value, b.unit, 6)) for e in b.ends]
+    return block(
+        "GaitBranch",
+        _branch_summary(b),
+        table(params_rows(b.base_params), caption="other parameters"),
+        table(_bifurcation_rows(b), header=["bifurcation", b.parameter, "multipliers"]),
+        table(ends, header=["end", "outcome", b.parameter]),
+    )

@@ -38,6 +38,7 @@ from typing import Any
 
 import numpy as np
 
+from . import _display
 from .params import WalkerParams
 from .step_maps import STEP_MAPS, WALKING_VLO, MapStep, StepMap, iterate, step_map_of
 
@@ -191,6 +192,12 @@ class GaitBranch:
             out.append((min(ends), max(ends)))
             i = j + 1
         return out
+
+    def __repr__(self) -> str:  # Jupyter: walker_core._display
+        return _display.text_branch(self)
+
+    def _repr_html_(self) -> str:
+        return _display.html_branch(self)
 
     def to_dict(self) -> dict:
         def clean(values) -> list:
