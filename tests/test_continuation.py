@@ -251,3 +251,14 @@ def test_bad_input_names_the_field(kwargs, field):
 def test_find_gaits_rejects_other_periods():
     with pytest.raises(ValueError, match="period"):
         find_gaits(K20, period=3)
+
+
+def test_a_branch_shows_itself_in_a_few_lines_and_as_html(k20_branch):
+    """Jupyter: the branch's repr fits one screen and names its bifurcations and ends; the HTML
+    table lists each bifurcation with its parameter value."""
+    text = repr(k20_branch)
+    assert text.startswith("GaitBranch: period 1") and len(text.splitlines()) <= 6
+    for bif in k20_branch.bifurcations:
+        assert f"{bif.kind} at {bif.parameter_value:.8g}" in text.replace(" deg", "")
+    html = k20_branch._repr_html_()
+    assert html.count("<td>fold</td>") == sum(b.kind == "fold" for b in k20_branch.bifurcations)
