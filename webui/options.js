@@ -9,7 +9,7 @@ const GROUND_FIELDS = {
   rough_seed: { label: "rough ground seed", unit: "", min: 0, max: 1e9 },
 };
 const ROUGH_BLOCK_WIDTH = 0.1; // m, the width of each block of rough ground (0.1 l0)
-const RUNNING_ENERGY = [1500, 2200]; // J, the energy slider's range for a running start
+const RUNNING_ENERGY = [1200, 2500]; // J, the energy slider's range for a running start (stable running needs E >= ~1,200 J)
 
 export class Options {
   /** presets: /api/defaults `presets`; onChange(source) after a user change. */
