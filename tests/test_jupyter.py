@@ -291,7 +291,10 @@ def test_figures_are_plotly_figures_of_the_shared_dicts(run, gaits):
     assert figs["fig3"].layout.height == 640 and figs["fig4"].layout.height == 420
     names = [t.name for t in figs["fig7"].data]
     assert any(n.startswith("limit cycle") for n in names)
-    assert sum(n.startswith("VLO of gait") for n in names) == len(gaits)
+    marked = [
+        t.meta["gait"] for t in figs["fig7"].data if isinstance(t.meta, dict) and "gait" in t.meta
+    ]
+    assert sorted(marked) == list(range(1, len(gaits) + 1))  # each gait's VLO point, once
     with pytest.raises(ValueError, match="traj must be a walker_core.Trajectory, got dict"):
         notebook.figures({"t": [0.0]})
     plain = notebook.figures(run)  # no gaits: Figure 7 shows the run's last step
