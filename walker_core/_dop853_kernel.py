@@ -7,8 +7,7 @@ equations of motion, unrolled. Same algorithm and error norm as SciPy's DOP853.
 
 import math
 
-from numba import njit
-
+from ._jit import njit
 from .dynamics import (
     GRAVITY,
     MASS,

@@ -23,7 +23,6 @@ import math
 import types
 
 import numpy as np
-from numba import njit
 
 from ._integrator import (
     build_dense,
@@ -33,6 +32,7 @@ from ._integrator import (
     rk_step_flat,
     step_factor,
 )
+from ._jit import njit
 from ._samples import N_ROWS, write_sample
 from .dynamics import REST_LENGTH, TOUCHDOWN_HEIGHT, TOUCHDOWN_REACH, acceleration
 

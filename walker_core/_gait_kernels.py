@@ -17,9 +17,9 @@ import math
 import types
 
 import numpy as np
-from numba import njit
 
 from . import _engine as eng
+from ._jit import njit
 from .dynamics import GRAVITY, MASS, REST_LENGTH, STIFFNESS, TOUCHDOWN_HEIGHT
 
 OUTCOMES = (

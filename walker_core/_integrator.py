@@ -8,9 +8,8 @@ the step-size controller and the evaluation of the interpolant.
 
 from __future__ import annotations
 
-from numba import njit
-
 from ._dop853_kernel import build_dense, build_dense_flat, rk_step, rk_step_flat
+from ._jit import njit
 
 __all__ = ["build_dense", "build_dense_flat", "dense_eval", "rk_step", "rk_step_flat",
            "step_factor"]  # fmt: skip

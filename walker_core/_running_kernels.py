@@ -18,9 +18,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from . import _engine as eng
+from ._jit import njit
 from .dynamics import GRAVITY, MASS, TOUCHDOWN_HEIGHT, TOUCHDOWN_REACH
 
 OUTCOMES = (

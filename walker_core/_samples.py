@@ -6,8 +6,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
-
+from ._jit import njit
 from .dynamics import GRAVITY, MASS, REST_LENGTH, STIFFNESS
 
 # rows of the sample block

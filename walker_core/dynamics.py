@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from ._jit import njit
 
 MASS, REST_LENGTH, STIFFNESS, GRAVITY, TOUCHDOWN_HEIGHT, TOUCHDOWN_REACH = range(6)
 N_FEET_VALUES = 4  # length of `feet`: x of both feet, then y of both feet
