@@ -29,6 +29,11 @@ export function dashboardFigure(fig, projector) {
   }
   layout.margin = margin;
   if (legend) layout.legend = legend;
+  // Tick labels may overflow the plot's div (the card clips them): Plotly's default for linear
+  // axes ("hide past div") measures every label on every redraw, a third of a panel's draw time.
+  for (const key of Object.keys(layout)) {
+    if (/^[xy]axis\d*$/.test(key)) layout[key] = { ticklabeloverflow: "allow", ...layout[key] };
+  }
   let data = fig.data;
   if (projector) {
     const scale = PROJECTOR.font / ((fig.layout.font && fig.layout.font.size) || 12);
