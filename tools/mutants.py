@@ -10,7 +10,8 @@ files that should notice it. It is *killed* when those tests fail (or time out) 
 when they pass. A survivor marked `equivalent = "why"` in the data file is an equivalent mutant
 (no test can tell it from the original); every other survivor is a gap in the tests.
 
-The copy lives at a fixed path under the temp directory (`$TMPDIR/walker-mutants/tree`), so the
+The copy lives at a fixed path under the temp directory (`$TMPDIR/walker-mutants-<checkout>/tree`,
+<checkout> a hash of this checkout's path, so worktrees do not share it), so the
 numba cache of the unmutated kernels (`.../numba-base`, filled by the baseline run) is reused
 between runs. A mutant of a compiled (numba) module gets its own cache: the base cache minus every
 entry of the mutated module and of the compiled modules that import it (their cached machine code
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import ast
+import hashlib
 import os
 import shutil
 import subprocess
@@ -34,7 +36,13 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "tools" / "mutants.toml"
-WORK = Path(os.environ.get("WALKER_MUTANTS_DIR", Path(tempfile.gettempdir()) / "walker-mutants"))
+# one work folder per checkout, so two checkouts (git worktrees) can run their mutants at once
+_CHECKOUT = hashlib.sha1(str(ROOT).encode()).hexdigest()[:8]
+WORK = Path(
+    os.environ.get(
+        "WALKER_MUTANTS_DIR", Path(tempfile.gettempdir()) / f"walker-mutants-{_CHECKOUT}"
+    )
+)
 TREE = WORK / "tree"
 BASE_CACHE = WORK / "numba-base"
 PYTHON = ROOT / ".venv" / "bin" / "python"
