@@ -10,41 +10,19 @@ import math
 import threading
 import time
 
-import httpx
 import numpy as np
 import pytest
-from asgi_lifespan import LifespanManager
 
 import walker_core
 from server import api
 from server.api import limits
 from server.api.jobs import MapJobs, job_id
 from server.api.schemas import GaitsResponse, MapJob, SimulateResponse, StabilityMapRequest
-from server.app import create_app
 from walker_core import StartState, WalkerParams, simulate
 
 pytestmark = pytest.mark.anyio
 
 BASE = {"touchdown_angle": 68.0, "stiffness": 10_000.0, "energy": 810.0}
-
-
-@pytest.fixture(scope="module")
-def anyio_backend():
-    return "asyncio"
-
-
-@pytest.fixture(scope="module")
-async def app():
-    app = create_app()
-    async with LifespanManager(app, startup_timeout=60, shutdown_timeout=60):
-        yield app
-
-
-@pytest.fixture(scope="module")
-async def client(app):
-    transport = httpx.ASGITransport(app)
-    async with httpx.AsyncClient(transport=transport, base_url="http://test", timeout=120) as c:
-        yield c
 
 
 def _strict_json(text: str):

@@ -9,9 +9,6 @@ import json
 
 import httpx
 import pytest
-from asgi_lifespan import LifespanManager
-
-from server.app import create_app
 
 pytestmark = pytest.mark.anyio
 
@@ -20,21 +17,6 @@ MAP = {"x_values": [66.0, 68.0], "y_values": [9000.0, 10000.0, 11000.0],
        "spectral_radius": [[0.9, None], [1.2, 0.8], [None, None]],
        "x_name": "touchdown_angle", "y_name": "stiffness", "fixed_name": "energy",
        "fixed_value": 810.0}  # fmt: skip
-
-
-@pytest.fixture(scope="module")
-def anyio_backend():
-    return "asyncio"
-
-
-@pytest.fixture(scope="module")
-async def client():
-    app = create_app()
-    # generous: on 2 shared cores at load average 30 the scene server took over 60 s to stop
-    async with LifespanManager(app, startup_timeout=180, shutdown_timeout=180):
-        transport = httpx.ASGITransport(app)
-        async with httpx.AsyncClient(transport=transport, base_url="http://test", timeout=120) as c:
-            yield c
 
 
 def _error(r: httpx.Response, status: int, field: str) -> str:

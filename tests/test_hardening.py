@@ -11,10 +11,8 @@ import signal
 import threading
 import time
 
-import httpx
 import numpy as np
 import pytest
-from asgi_lifespan import LifespanManager
 
 from server import api
 from server.api import limits as L
@@ -22,7 +20,6 @@ from server.api.cache import LRUCache, held_bytes
 from server.api.flow import ChunkedResponse, ResponseBudget
 from server.api.jobs import MapJobs
 from server.api.schemas import StabilityMapRequest
-from server.app import create_app
 from walker_core import WalkerParams, simulate
 
 pytestmark = pytest.mark.anyio
@@ -31,25 +28,6 @@ BASE = {"touchdown_angle": 68.0, "stiffness": 10_000.0, "energy": 810.0}
 #: the issue's request: the walker reverses at 0.7 s of a 600 s run sampled for 200,000 samples
 REVERSING = {"touchdown_angle": 30, "stiffness": 10000, "energy": 810, "duration": 600,
              "sample_dt": 0.0030000151}  # fmt: skip
-
-
-@pytest.fixture(scope="module")
-def anyio_backend():
-    return "asyncio"
-
-
-@pytest.fixture(scope="module")
-async def app():
-    app = create_app()
-    async with LifespanManager(app, startup_timeout=120, shutdown_timeout=60):
-        yield app
-
-
-@pytest.fixture(scope="module")
-async def client(app):
-    transport = httpx.ASGITransport(app)
-    async with httpx.AsyncClient(transport=transport, base_url="http://test", timeout=120) as c:
-        yield c
 
 
 # ----- 1. memory one client can take -----

@@ -6,13 +6,10 @@ from __future__ import annotations
 import math
 
 import anyio
-import httpx
 import numpy as np
 import pytest
-from asgi_lifespan import LifespanManager
 
 import walker_core
-from server.app import create_app
 from server.cli import main
 from walker_core import (
     StartState,
@@ -27,20 +24,6 @@ from walker_core.robustness_map import FAILURE_MODES, robustness_cell, smaller_r
 
 BASE = {"touchdown_angle": 68.0, "stiffness": 10_000.0, "energy": 810.0}
 GAIT = {"y": 0.9685138540946994, "dy": 0.1604187616806503}
-
-
-@pytest.fixture(scope="module")
-def anyio_backend():
-    return "asyncio"
-
-
-@pytest.fixture(scope="module")
-async def client():
-    app = create_app()
-    async with LifespanManager(app, startup_timeout=60, shutdown_timeout=60):
-        transport = httpx.ASGITransport(app)
-        async with httpx.AsyncClient(transport=transport, base_url="http://t", timeout=120) as c:
-            yield c
 
 
 @pytest.mark.anyio

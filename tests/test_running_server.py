@@ -6,33 +6,16 @@ import json
 import time
 from types import SimpleNamespace
 
-import httpx
 import numpy as np
 import pytest
-from asgi_lifespan import LifespanManager
 
 import walker_core
 from server.api.schemas import DefaultsResponse, GaitsResponse, MapJob
-from server.app import create_app
 from server.cli import main
 from server.figures import stability_map_figure
 from walker_core import WalkerParams
 
 CLASSIC = {"touchdown_angle": 68.0, "stiffness": 20_000.0, "energy": 1784.8}
-
-
-@pytest.fixture(scope="module")
-def anyio_backend():
-    return "asyncio"
-
-
-@pytest.fixture(scope="module")
-async def client():
-    app = create_app()
-    async with LifespanManager(app, startup_timeout=60, shutdown_timeout=60):
-        transport = httpx.ASGITransport(app)
-        async with httpx.AsyncClient(transport=transport, base_url="http://t", timeout=120) as c:
-            yield c
 
 
 @pytest.mark.anyio
