@@ -28,21 +28,22 @@ def free_port() -> int:
 
 
 @contextlib.contextmanager
-def serve():
-    """The app on a free loopback port; yields its base URL."""
+def serve(app=None):
+    """`app` (default: `create_app()`) served by uvicorn on a free loopback port in a thread;
+    yields its base URL once `/api/health` answers, and stops the server afterwards."""
     import uvicorn
 
     from server.app import UVICORN_SETTINGS, create_app
 
     port = free_port()
     config = uvicorn.Config(
-        create_app(), host="127.0.0.1", port=port, log_level="warning", **UVICORN_SETTINGS
+        app or create_app(), host="127.0.0.1", port=port, log_level="warning", **UVICORN_SETTINGS
     )
     server = uvicorn.Server(config)
     thread = threading.Thread(target=server.run, daemon=True)
     thread.start()
     url = f"http://127.0.0.1:{port}"
-    for _ in range(600):
+    for _ in range(1200):  # a cold numba cache on a loaded machine takes a minute or more
         try:
             urllib.request.urlopen(url + "/api/health", timeout=1)
             break
@@ -53,3 +54,4 @@ def serve():
     finally:
         server.should_exit = True
         thread.join(timeout=15)
+    assert not thread.is_alive(), "the server did not shut down"

@@ -6,21 +6,14 @@ wait_for_function uses eval, which the policy forbids, as it should)."""
 
 from __future__ import annotations
 
-import shutil
-import socket
-import threading
 import time
-import urllib.request
 
 import pytest
 
+from .dashboard_browser import ARGS, CHROMIUM, chromium_missing, serve
+
 playwright_sync = pytest.importorskip("playwright.sync_api")
 
-CHROMIUM = "/usr/bin/chromium"
-ARGS = [
-    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-]  # fmt: skip
 #: records every CSP violation of the page and of its frames (runs before any page script)
 RECORD_VIOLATIONS = """
 window.__csp = [];
@@ -30,40 +23,17 @@ document.addEventListener("securitypolicyviolation", (e) => {
 """
 
 pytestmark = pytest.mark.skipif(
-    shutil.which(CHROMIUM) is None, reason="Debian chromium missing: apt-get install chromium"
+    chromium_missing(), reason="Debian chromium missing: apt-get install chromium"
 )
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 @pytest.fixture(scope="module")
 def base_url():
-    import uvicorn
-
     from server.api.security import Security
-    from server.app import UVICORN_SETTINGS, create_app
+    from server.app import create_app
 
-    port = _free_port()
-    app = create_app(Security(bind_host="127.0.0.1"))
-    server = uvicorn.Server(
-        uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning", **UVICORN_SETTINGS)
-    )
-    thread = threading.Thread(target=server.run, daemon=True)
-    thread.start()
-    url = f"http://127.0.0.1:{port}"
-    for _ in range(1200):
-        try:
-            urllib.request.urlopen(url + "/api/health", timeout=1)
-            break
-        except OSError:
-            time.sleep(0.1)
-    yield url
-    server.should_exit = True
-    thread.join(timeout=15)
+    with serve(create_app(Security(bind_host="127.0.0.1"))) as url:
+        yield url
 
 
 def _non_blank_fraction(png: bytes) -> float:

@@ -5,9 +5,6 @@ error messages, playback and clean session ends. Screenshots go to docs/screensh
 from __future__ import annotations
 
 import json
-import shutil
-import socket
-import threading
 import time
 import urllib.request
 from pathlib import Path
@@ -16,53 +13,22 @@ import pytest
 
 from walker_core import WalkerParams, simulate
 
+from .dashboard_browser import ARGS, CHROMIUM, chromium_missing, serve
 from .reference_solver import reference_simulate
 
 playwright_sync = pytest.importorskip("playwright.sync_api")
 
-CHROMIUM = "/usr/bin/chromium"
 SHOTS = Path(__file__).resolve().parents[1] / "docs" / "screenshots"
-ARGS = [
-    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-]  # fmt: skip
 
 pytestmark = pytest.mark.skipif(
-    shutil.which(CHROMIUM) is None, reason="Debian chromium missing: apt-get install chromium"
+    chromium_missing(), reason="Debian chromium missing: apt-get install chromium"
 )
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 @pytest.fixture(scope="module")
 def base_url():
-    import uvicorn
-
-    from server.app import UVICORN_SETTINGS, create_app
-
-    port = _free_port()
-    server = uvicorn.Server(
-        uvicorn.Config(
-            create_app(), host="127.0.0.1", port=port, log_level="warning", **UVICORN_SETTINGS
-        )
-    )
-    thread = threading.Thread(target=server.run, daemon=True)
-    thread.start()
-    url = f"http://127.0.0.1:{port}"
-    for _ in range(300):
-        try:
-            urllib.request.urlopen(url + "/api/health", timeout=1)
-            break
-        except OSError:
-            time.sleep(0.1)
-    yield url
-    server.should_exit = True
-    thread.join(timeout=15)
-    assert not thread.is_alive(), "the server did not shut down"
+    with serve() as url:
+        yield url
 
 
 @pytest.fixture(scope="module")

@@ -9,9 +9,7 @@ from __future__ import annotations
 
 import asyncio
 import json
-import socket
 import threading
-import time
 
 import httpx
 import pytest
@@ -20,40 +18,20 @@ import websockets
 from websockets.asyncio.client import connect
 
 from server.api.security import Security
-from server.app import UVICORN_SETTINGS, create_app
+from server.app import create_app
+
+from .dashboard_browser import serve
 
 BASE = {"touchdown_angle": 68.0, "stiffness": 10_000.0, "energy": 810.0, "duration": 5.0,
         "sample_dt": 0.005}  # fmt: skip
 VISER_PROTOCOL = f"viser-v{viser.__version__}"
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 @pytest.fixture(scope="module")
 def served():
-    import uvicorn
-
-    port = _free_port()
     app = create_app(Security(bind_host="127.0.0.1", allow_origins=("http://allowed.example",)))
-    server = uvicorn.Server(
-        uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning", **UVICORN_SETTINGS)
-    )
-    thread = threading.Thread(target=server.run, daemon=True)
-    thread.start()
-    base = f"http://127.0.0.1:{port}"
-    for _ in range(600):
-        try:
-            if httpx.get(base + "/api/health", timeout=1).status_code == 200:
-                break
-        except httpx.TransportError:
-            time.sleep(0.1)
-    yield app, base
-    server.should_exit = True
-    thread.join(timeout=15)
+    with serve(app) as base:
+        yield app, base
 
 
 @pytest.fixture()
