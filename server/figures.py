@@ -17,6 +17,8 @@ values are numpy arrays (encode with orjson's OPT_SERIALIZE_NUMPY or plotly.io; 
   points marked (VLO for walking, the flight apex for running; from `gaits` and `convergence`
   when given, otherwise the run's last step);
 - "fig8": kinetic, potential (gravitational + spring) and total energy over time;
+- pushes (`traj.pushes`, applied ones): a dotted purple vertical line labelled "push +0.30 m/s
+  forward" at the push's position (Figure 3's path) or time (its forces, Figures 4 and 8);
 - "fig9": deviation of kinetic and potential energy from their means over one step (the run's
   last complete step, touchdown to touchdown).
 
@@ -191,6 +193,32 @@ def _ground_traces(traj) -> list[dict]:
     ]  # fmt: skip
 
 
+PUSH_COLOUR = "#9467bd"
+
+
+def _push_traces(traj, xaxis: str, yaxis: str, values, where: str = "time") -> list[dict]:
+    """Each applied push as a dotted vertical line over the range of `values` (at its time, or
+    at its position for where="position"), named "push +0.30 m/s forward at t = 3.41 s"."""
+    done = [p for p in getattr(traj, "pushes", ()) if p.applied]
+    span = _span(values)
+    if not done or span is None:
+        return []
+    out = []
+    for i, p in enumerate(done):
+        at = p.x if where == "position" else p.t
+        out.append(
+            _line(
+                [at, at], span, f"{p.label()} at t = {p.t:.2f} s", PUSH_COLOUR, 1.4,
+                mode="lines+text", text=["", p.label()], textposition="top right",
+                textfont={"color": PUSH_COLOUR, "size": 11}, xaxis=xaxis, yaxis=yaxis,
+                line={"color": PUSH_COLOUR, "width": 1.4, "dash": "dot"},
+                legendgroup="push", showlegend=i == 0 and xaxis in ("x", "x2"),
+                meta={"push": p.to_dict()},
+            )
+        )  # fmt: skip
+    return out
+
+
 def _fig3(traj, s, t, legs, note: str) -> dict:
     data = [
         _line(
@@ -236,6 +264,10 @@ def _fig3(traj, s, t, legs, note: str) -> dict:
                     showlegend=axis == "2",
                 )
             )
+    data += _push_traces(traj, "x", "y", traj.y, "position")
+    for axis, comp in (("2", "force_x"), ("3", "force_y")):
+        forces = np.concatenate([getattr(leg, comp) for leg in legs])
+        data += _push_traces(traj, f"x{axis}", f"y{axis}", forces)
     layout = _base_layout(
         "Figure 3: trajectory y(x), and each leg's spring force, horizontal Fx and vertical Fy"
         + note,
@@ -285,6 +317,7 @@ def _fig4(traj, s, t, note: str) -> dict:
                 "marker": {"color": "#000000", "size": 9, "symbol": "diamond"},
             }
         )
+    data += _push_traces(traj, "x", "y", traj.dx)
     layout = _base_layout(
         "Figure 4: forward speed" + note,
         xaxis=_axis("t (s)", range=_span(t)),
@@ -421,6 +454,7 @@ def _fig8(traj, s, t, note: str) -> dict:
         _line(t, potential, "potential (gravitational + spring)", "#ff7f0e"),
         _line(t, s[e.total], "total", TOTAL_COLOUR, 2.0),
     ]
+    data += _push_traces(traj, "x", "y", np.concatenate([e.kinetic, potential, e.total]))
     layout = _base_layout(
         "Figure 8: energy" + note,
         xaxis=_axis("t (s)", range=_span(t)),

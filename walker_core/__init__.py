@@ -13,6 +13,7 @@ from .gait_list import Gaits
 from .gaits import GaitStep, PeriodicGait, find_gaits
 from .ground import FLAT, FlatGround, Ground, RoughGround, StepGround, ground_from_dict
 from .params import PARAM_RANGES, WalkerParams
+from .push import MAX_PUSHES, AppliedPush, Push
 from .return_map import StepResult, return_map
 from .robustness import (
     LimitResult,
@@ -55,7 +56,10 @@ __version__ = "0.1.0"
 
 __all__ = [
     "ASSIGNMENT_START",
+    "AppliedPush",
     "GAITS",
+    "MAX_PUSHES",
+    "Push",
     "PARAM_RANGES",
     "PHASE_NAMES",
     "STATUSES",

@@ -46,6 +46,7 @@ from .gaits import (
 )
 from .ground import FLAT, RoughGround, StepGround
 from .params import WalkerParams, check_finite, check_range
+from .push import apply_push
 from .simulate import DEFAULT_ATOL, DEFAULT_RTOL, event_capacity
 
 SURVIVAL_TIME = 60.0  # s
@@ -526,9 +527,8 @@ def max_push(
     cap = event_capacity(survival_time, params)
 
     def run_at(size: float) -> _Raw:
-        pushed = state.copy()
-        pushed[column] += sign * size
-        return _run(par, ground, pushed, survival_time, size, cap)
+        push = (sign * size, 0.0) if column == 2 else (0.0, sign * size)
+        return _run(par, ground, apply_push(state, *push), survival_time, size, cap)
 
     def settle(raw: _Raw) -> SettledGait | None:
         return _settle(params, par, ground, raw, 0.0, survival_time, cap)

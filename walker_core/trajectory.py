@@ -19,6 +19,7 @@ from . import _display, _tables
 from ._export import save_by_extension
 from .ground import FLAT, Ground
 from .params import WalkerParams
+from .push import AppliedPush
 from .start import StartState
 
 PHASE_NAMES = ("flight", "single_support", "double_support")  # index = legs on the ground
@@ -89,7 +90,7 @@ class Metrics:
     mean_step_length: float  # m, between consecutive touchdown feet
     double_support_fraction: float  # of the simulated time
     flight_fraction: float  # of the simulated time
-    energy_drift: float  # J, max |E(t) - E(0)| over the samples
+    energy_drift: float  # J, max |E(t) - E(0)| over the samples (E(0): of each push segment)
     peak_vertical_force_leg_1: float  # body weights
     peak_vertical_force_leg_2: float  # body weights
     end_time: float  # s, when the run stopped (== duration when completed)
@@ -130,6 +131,10 @@ class Trajectory:
     gait: str
     metrics: Metrics
     ground: Ground = FLAT
+    #: what became of each push asked for (`simulate(..., pushes=...)`), in the order given. The
+    #: samples after an applied push have its new energy (the energy series jumps there; the
+    #: VLO crossing at a push holds the state just before it); params.energy is the start's.
+    pushes: tuple[AppliedPush, ...] = ()
 
     @property
     def phase_names(self) -> list[str]:
@@ -186,6 +191,7 @@ class Trajectory:
                 for e in self.events
             ],
             "metrics": self.metrics.to_dict(),
+            "pushes": [p.to_dict() for p in self.pushes],
         }
 
     def to_json(self, path: str | Path | None = None) -> str:
@@ -209,7 +215,8 @@ class Trajectory:
 
     def to_npz(self, path: str | Path) -> None:
         """Compressed npz: every column, the events, and the metadata as a JSON string."""
-        keep = ("status", "gait", "params", "start", "ground", "duration", "sample_dt", "metrics")
+        keep = ("status", "gait", "params", "start", "ground", "duration", "sample_dt", "metrics",
+                "pushes")  # fmt: skip
         meta = {k: v for k, v in self.to_dict().items() if k in keep}
         np.savez_compressed(
             path,

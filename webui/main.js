@@ -5,6 +5,7 @@ import { ApiError, clearMessage, requestJSON, showMessage } from "./api.js";
 import { Controls, paramsFromURL, writeURL } from "./controls.js";
 import { Options } from "./options.js";
 import { Panels } from "./panels.js";
+import { PushControl, pushReadout } from "./push.js";
 import { Session, newSessionId } from "./session.js";
 import { StabilityMap } from "./stability.js";
 import { Viewer } from "./viewer.js";
@@ -12,6 +13,8 @@ import { Viewer } from "./viewer.js";
 const SAMPLE_DT = 0.005; // s, the run behind the scene and the panels
 const SLIDER_DEBOUNCE_MS = 15;
 const GAITS_DEBOUNCE_MS = 250;
+const ROBUSTNESS_DEBOUNCE_MS = 300;
+const ROBUSTNESS_EXPERIMENTS = ["step_down", "push_forward", "push_backward"];
 
 // Exposed for the browser tests and for curious students (read-only use).
 // rendered: the sequence number whose readout and on-screen panels are drawn; renderedAll:
@@ -21,7 +24,8 @@ const state = (window.walkerDashboard = {
   t: 0, playing: true,
 });
 let inflight = null, gaitsInflight = null, timer = null, gaitsTimer = null;
-let controls, panels, session, map, viewer, options;
+let robustnessInflight = null, robustnessTimer = null;
+let controls, panels, session, map, viewer, options, pushes;
 let dragging = false; // a slider's thumb is held down
 const SLIDER_KEYS = new Set(["ArrowLeft", "ArrowRight", "ArrowUp", "ArrowDown", "PageUp", "PageDown", "Home", "End"]);
 
@@ -40,6 +44,8 @@ function simulateBody(p) {
   const { start, ground } = options.request();
   if (start) body.start = start;
   if (ground) body.ground = ground;
+  const pushed = pushes.request();
+  if (pushed) body.pushes = pushed;
   return body;
 }
 
@@ -73,6 +79,8 @@ function bindViewerHold() {
 
 async function runFigures() {
   const seq = ++state.seq;
+  const pressed = state.pushPressed; // this run answers a press of the push button
+  state.pushPressed = false;
   if (inflight) inflight.abort();
   const controller = (inflight = new AbortController());
   const params = controls.params();
@@ -88,6 +96,7 @@ async function runFigures() {
     clearMessage();
     if (state.notice) { showMessage(state.notice); state.notice = null; }
     showReadout(res);
+    if (pressed) showPushHappen(res);
     $("scrubber").max = res.t_end;
     const drawing = panels.render(res.figures, res.cursor);
     await drawing.visible;
@@ -103,6 +112,15 @@ async function runFigures() {
   } finally {
     if (inflight === controller) inflight = null;
     releaseViewer();
+  }
+}
+
+// The scene keeps its playback time when the pushed run is loaded; if the animation already
+// passed the push's instant while the run was computed, go back to the press so it is seen.
+function showPushHappen(res) {
+  const last = (res.pushes || [])[(res.pushes || []).length - 1];
+  if (last && last.applied && state.t > last.t && pushes.lastPress !== null) {
+    session.send({ type: "seek", t: pushes.lastPress });
   }
 }
 
@@ -122,6 +140,9 @@ function showReadout(res) {
   out.textContent = text;
   out.className = `outcome ${cls}`;
   out.dataset.status = res.status;
+  const pushLine = $("push-readout");
+  pushLine.textContent = pushReadout(res);
+  pushLine.hidden = pushLine.textContent === "";
   const m = res.metrics;
   const kinds = { walking: "walking", running: "running", mixed: "mixed (walking and running)", none: "no step" };
   const rows = [
@@ -142,6 +163,9 @@ async function runGaits(params, seq) {
   if (gaitsInflight) gaitsInflight.abort();
   const controller = (gaitsInflight = new AbortController());
   $("stability").textContent = "searching for periodic gaits...";
+  clearTimeout(robustnessTimer);
+  if (robustnessInflight) robustnessInflight.abort();
+  $("robustness").textContent = "robustness: -";
   try {
     // the periodic gaits (walking and running), the one this run (from its own start)
     // converges to, and Figure 7 around it
@@ -150,6 +174,7 @@ async function runGaits(params, seq) {
     if (seq !== state.applied) return;
     state.gaits = fig;
     showStability(fig);
+    scheduleRobustness(params, seq, fig);
     if (fig.fig7) await panels.renderOne("fig7", fig.fig7);
   } catch (err) {
     if (err.name === "AbortError") return;
@@ -175,6 +200,60 @@ function showStability(res) {
     verdict = `The run converges to gait ${conv.gait_index + 1} (${g.kind || "walking"}, ${g.stable ? "stable" : "unstable"}, ${g.symmetric ? "symmetric" : "asymmetric"})${after !== null && after !== undefined ? ` after ${after} steps` : ""}.`;
   }
   el.innerHTML = `<table><caption class="sr-only">periodic gaits at these parameters</caption><tr><th scope="col">gait</th><th scope="col">kind</th><th scope="col" title="spectral radius of the step map: below 1 is stable">rho</th><th scope="col">verdict</th></tr>${rows}</table><p id="verdict">${verdict}</p>`;
+}
+
+// The robustness of the gait the run converges to if it is a stable walking gait, else of the
+// most stable walking gait (POST /api/robustness: its largest step down and pushes), fetched
+// after the gaits answer (debounced, aborted when superseded, cached by the server).
+function scheduleRobustness(params, seq, res) {
+  clearTimeout(robustnessTimer);
+  if (robustnessInflight) robustnessInflight.abort();
+  const el = $("robustness");
+  const gaits = res.gaits || [];
+  const walking = gaits.filter((g) => (g.kind || "walking") === "walking");
+  if (!walking.length) {
+    el.textContent = "robustness: no periodic walking gait";
+    return;
+  }
+  // walking gaits come first, most stable first: an index into them is one into /api/robustness's
+  const conv = res.convergence;
+  const at = conv && conv.gait_index !== null && conv.gait_index !== undefined ? gaits[conv.gait_index] : null;
+  const index = at && (at.kind || "walking") === "walking" && at.stable ? conv.gait_index : 0;
+  el.textContent = "robustness: -";
+  el.setAttribute("aria-busy", "true");
+  robustnessTimer = setTimeout(() => runRobustness(params, seq, index), ROBUSTNESS_DEBOUNCE_MS);
+}
+
+async function runRobustness(params, seq, index) {
+  const controller = (robustnessInflight = new AbortController());
+  const el = $("robustness");
+  const body = { touchdown_angle: params.touchdown_angle, stiffness: params.stiffness, energy: params.energy,
+                 gait_index: index, experiments: ROBUSTNESS_EXPERIMENTS };
+  try {
+    const res = await requestJSON("/api/robustness", { method: "POST", body, signal: controller.signal });
+    if (seq !== state.applied) return;
+    state.robustness = res;
+    el.textContent = robustnessText(res, index);
+  } catch (err) {
+    if (err.name === "AbortError") return;
+    el.textContent = `robustness: ${err instanceof ApiError ? err.message : String(err)}`;
+  } finally {
+    if (robustnessInflight === controller) {
+      robustnessInflight = null;
+      el.removeAttribute("aria-busy");
+    }
+  }
+}
+
+function robustnessText(res, index) {
+  if (!res.gait) return `robustness: ${res.reason || "no such gait"}`;
+  const r = res.results;
+  const limit = (name, scale, digits, sign = "") => {
+    const x = r[name];
+    if (!x || x.limit === null || x.limit === undefined) return "none";
+    return `${x.limit_censored ? ">= " : ""}${sign}${(x.limit * scale).toFixed(digits)}`;
+  };
+  return `gait ${index + 1}: max step down ${limit("step_down", 1000, 1)} mm, push ${limit("push_forward", 1, 2, "+")} / ${limit("push_backward", 1, 2, "-")} m/s`;
 }
 
 function onState(msg) {
@@ -247,12 +326,18 @@ async function main() {
   state.renderScale = viewer.scale;
   session.attachViewer($("viewer"));
   map = new StabilityMap({ onPick: (p) => controls.set(p, "map"), onError: showMessage });
+  pushes = new PushControl(() => { state.pushPressed = true; schedule(0); });
+  pushes.now = () => state.t;
+  pushes.onError = fail;
+  state.pushes = pushes;
   controls = new Controls($("sliders"), defaults.fields, (params, source) => {
+    pushes.clear(); // a new run: its pushes start again
     writeURL(params);
     map.setParams(params);
     schedule(source === "slider" ? SLIDER_DEBOUNCE_MS : 0);
   });
   options = new Options(defaults.presets || {}, (source) => {
+    pushes.clear();
     options.writeURL();
     if (source === "start") {
       // the preset's parameters; the energy slider gets a range that holds them
@@ -264,6 +349,7 @@ async function main() {
     }
   });
   $("reset").addEventListener("click", () => {
+    pushes.clear();
     $("start-kind").value = "walking";
     $("ground-kind").value = "flat";
     $("ground-kind").dispatchEvent(new Event("change"));

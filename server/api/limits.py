@@ -34,6 +34,8 @@ MAX_GROUND_STEPS = 1_000  # steps in one profile
 MAX_GROUND_BLOCKS = 100_000  # blocks of one rough ground
 MAX_GROUND_HEIGHT = 100.0  # m, |height| of any part of the ground
 MAX_ROUGHNESS = 1.0  # m, standard deviation of rough ground
+MAX_PUSHES = 20  # pushes in one simulate request (walker_core.push.MAX_PUSHES)
+MAX_PUSH_SPEED = 10.0  # m/s, |dx| and |dy| of one push (walker_core.push.MAX_PUSH_SPEED)
 
 # ----- robustness -----
 MAX_ROUGH_GROUNDS = 200  # rough grounds per POST /api/robustness

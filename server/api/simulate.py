@@ -23,8 +23,9 @@ def run_simulation(req: SimulateRequest) -> Trajectory:
     """The walker_core call behind POST /api/simulate (ValueError -> 422)."""
     start = StartState(**req.start.model_dump()) if req.start is not None else None
     ground = req.ground.to_ground() if req.ground is not None else None
+    pushes = [p.model_dump() for p in req.pushes]  # walker_core.Push, named pushes[i]
     return simulate(WalkerParams(**req.params_dict()), req.duration, req.sample_dt, start,
-                    ground=ground)  # fmt: skip
+                    ground=ground, pushes=pushes)  # fmt: skip
 
 
 def _cached_simulation(rt: Runtime, req: SimulateRequest) -> Trajectory:

@@ -67,6 +67,7 @@ def _summary(traj) -> dict:
         "metrics": traj.metrics.to_dict(),
         "duration": traj.duration,
         "t_end": float(traj.t[-1]) if len(traj.t) else 0.0,
+        "pushes": [p.to_dict() for p in traj.pushes],  # what became of each requested push
     }
 
 

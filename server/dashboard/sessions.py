@@ -25,13 +25,12 @@ from fastapi import FastAPI, HTTPException, Request, WebSocket, WebSocketDisconn
 from fastapi.responses import Response
 from starlette.concurrency import run_in_threadpool
 
-from walker_core import StartState, WalkerParams, simulate
-
 from ..api import limits as L
 from ..api.cache import held_bytes
 from ..api.flow import ChunkedResponse
 from ..api.runtime import runtime
 from ..api.schemas import SimulateRequest
+from ..api.simulate import run_simulation
 from . import scene
 
 POOL_THREAD = re.compile(r".*_\d+$")  # ThreadPoolExecutor workers: shared pools, not per tab
@@ -118,8 +117,8 @@ def scene_copy(traj, max_bytes: int = L.SESSION_MAX_BYTES):
 
 
 def simulate_request(req: SimulateRequest):
-    start = StartState(**req.start.model_dump()) if req.start is not None else None
-    return simulate(WalkerParams(**req.params_dict()), req.duration, req.sample_dt, start)
+    """The run of the request, as POST /api/simulate makes it (ground and pushes included)."""
+    return run_simulation(req)
 
 
 def _export_html(traj, cancel: threading.Event) -> str | None:

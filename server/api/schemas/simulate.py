@@ -12,6 +12,26 @@ from .common import ALLOWED, ParamsIn, ParamsOut, StartIn, StartOut
 from .ground import GroundIn
 
 
+class PushIn(BaseModel):
+    """A push: dx, dy (m/s) added to the velocity at the first vertical leg orientation (single
+    support, the mass over the stance foot) at or after `time`. It changes the energy."""
+
+    model_config = ConfigDict(extra="forbid", strict=True)
+    time: float = Field(
+        ge=0, le=L.MAX_DURATION, allow_inf_nan=False, examples=[3.0],
+        description=f"s, 0 <= time <= {L.MAX_DURATION:g}: the push acts at the first VLO at or "
+        "after it (not at all if none follows: see the response's `pushes`).",
+    )  # fmt: skip
+    dx: float = Field(
+        0.0, ge=-L.MAX_PUSH_SPEED, le=L.MAX_PUSH_SPEED, allow_inf_nan=False, examples=[0.1],
+        description=f"m/s, forward (> 0) or backward, |dx| <= {L.MAX_PUSH_SPEED:g}.",
+    )  # fmt: skip
+    dy: float = Field(
+        0.0, ge=-L.MAX_PUSH_SPEED, le=L.MAX_PUSH_SPEED, allow_inf_nan=False, examples=[0.0],
+        description=f"m/s, up (> 0) or down, |dy| <= {L.MAX_PUSH_SPEED:g}.",
+    )  # fmt: skip
+
+
 class SimulateRequest(ParamsIn):
     """POST /api/simulate: parameters, duration, sampling and (optionally) the start."""
 
@@ -30,6 +50,12 @@ class SimulateRequest(ParamsIn):
     ground: GroundIn | None = Field(
         None, description="The ground under the walker: {'kind': 'flat' | 'steps' | 'rough', "
         "...}; null or absent: flat at height 0. Heights in m (y is measured from height 0)."
+    )  # fmt: skip
+    pushes: list[PushIn] = Field(
+        default_factory=list, max_length=L.MAX_PUSHES,
+        description=f"At most {L.MAX_PUSHES} pushes {{time, dx, dy}}, each acting at the first "
+        "vertical leg orientation at or after its time (pushes on the same one add up); a push "
+        "changes the energy (E + the kinetic energy change). Empty or absent: none.",
     )  # fmt: skip
 
     model_config = ConfigDict(
@@ -96,6 +122,24 @@ class EventOut(BaseModel):
     foot_y: float = Field(description="m, the height of the ground under the foot.")
 
 
+class PushOut(BaseModel):
+    """What became of one requested push: applied at t (the VLO, s) and x (m), the velocity
+    before it and the energy before and after it (J); or not applied, with the reason."""
+
+    time: float
+    dx: float
+    dy: float
+    applied: bool
+    t: float | None
+    x: float | None
+    stance_leg: int
+    dx_before: float | None
+    dy_before: float | None
+    energy_before: float | None
+    energy_after: float | None
+    reason: str
+
+
 class MetricsOut(BaseModel):
     mean_speed: float | None
     max_speed: float | None
@@ -130,3 +174,6 @@ class SimulateResponse(BaseModel):
     phase: list[Literal["flight", "single_support", "double_support"]]
     events: list[EventOut]
     metrics: MetricsOut
+    pushes: list[PushOut] = Field(
+        default_factory=list, description="One entry per requested push, in the request's order."
+    )

@@ -1,0 +1,111 @@
+"""The live push in the dashboard (headless Debian Chromium via Playwright, a real server): the
+"Push at next VLO" button re-runs the run with the push at the animation's time, the readout
+says what happened, the panels and the tab's 3D scene hold the pushed run while the animation
+goes on from where it was, a slider clears the pushes, and the readout shows the gait's
+robustness (POST /api/robustness) beside its spectral radius."""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+
+from .dashboard_browser import ARGS, CHROMIUM, chromium_missing, serve
+
+playwright_sync = pytest.importorskip("playwright.sync_api")
+pytestmark = pytest.mark.skipif(chromium_missing(), reason="Debian chromium missing")
+
+
+@pytest.fixture(scope="module")
+def base_url():
+    with serve() as url:
+        yield url
+
+
+@pytest.fixture(scope="module")
+def page(base_url):
+    with playwright_sync.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+        context = browser.new_context(viewport={"width": 1500, "height": 1100}, bypass_csp=True)
+        page = context.new_page()
+        errors: list[str] = []
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+        page.goto(base_url + "/")
+        page.wait_for_function("() => window.walkerDashboard && walkerDashboard.renderedAll >= 1",
+                               timeout=60_000)  # fmt: skip
+        page.errors = errors
+        yield page
+        context.close()
+        browser.close()
+
+
+def _js(page, expr: str):
+    return page.evaluate(expr)
+
+
+def test_push_button_pushes_the_walker_live(page):
+    page.wait_for_function("() => walkerDashboard.t > 1.0 && walkerDashboard.t < 6.0",
+                           timeout=60_000)  # fmt: skip
+    assert page.locator("#push-readout").is_hidden()
+    before = _js(page, "walkerDashboard.result")
+    assert before["pushes"] == []
+    seq = _js(page, "walkerDashboard.rendered")
+    page.fill("#push-dx", "0.3")
+    page.fill("#push-dy", "0")
+    page.click("#push")
+    page.wait_for_function(f"() => walkerDashboard.rendered > {seq}", timeout=60_000)
+    pressed = _js(page, "walkerDashboard.pushes.pushes")
+    assert len(pressed) == 1 and pressed[0]["dx"] == 0.3 and pressed[0]["time"] > 1.0
+    res = _js(page, "walkerDashboard.result")
+    (p,) = res["pushes"]
+    assert p["applied"] and p["time"] == pressed[0]["time"] and p["t"] >= p["time"]
+    # the readout says what happened, and the outcome
+    line = page.inner_text("#push-readout")
+    assert f"pushed +0.30 m/s forward at t = {p['t']:.2f} s" in line
+    assert "then " in line
+    # the run changed: readout, panels (Figure 4 marks the push)
+    assert res["metrics"]["mean_speed"] != before["metrics"]["mean_speed"]
+    names = _js(page, "document.getElementById('fig4').data.map(t => t.name)")
+    assert any(n.startswith("push +0.30 m/s forward") for n in names), names
+    # the tab's 3D scene has the pushed run and its animation did not restart at 0
+    state = _js(page, "fetch(`/api/dashboard/sessions/${walkerDashboard.sid}/state`)"
+                ".then(r => r.json())")  # fmt: skip
+    assert state["status"] == res["status"]
+    assert _js(page, "walkerDashboard.t") >= min(pressed[0]["time"], p["t"]) - 0.1
+    run = _js(page, "fetch(`/api/dashboard/sessions/${walkerDashboard.sid}/trajectory.json`)"
+              ".then(r => r.json())")  # fmt: skip
+    assert run["pushes"][0]["applied"] and run["pushes"][0]["t"] == p["t"]
+    assert page.errors == []
+
+
+def test_readout_shows_the_gaits_robustness(page):
+    page.wait_for_function(
+        "() => /max step down [0-9.]+ mm, push \\+[0-9.]+ \\/ -[0-9.]+ m\\/s/"
+        ".test(document.getElementById('robustness').textContent)",
+        timeout=120_000,
+    )
+    text = page.inner_text("#robustness")
+    m = re.search(r"gait (\d+): max step down ([0-9.]+) mm, push \+([0-9.]+) / -([0-9.]+)", text)
+    assert m, text
+    res = _js(page, "walkerDashboard.robustness")
+    step = res["results"]["step_down"]["limit"]
+    assert float(m.group(2)) == pytest.approx(step * 1000, abs=0.051)
+    assert float(m.group(3)) == pytest.approx(res["results"]["push_forward"]["limit"], abs=0.0051)
+    assert "rho" in page.inner_text("#stability")  # beside the spectral radius
+
+
+def test_a_slider_clears_the_pushes(page):
+    seq = _js(page, "walkerDashboard.seq")
+    _js(page, "(() => { const r = document.getElementById('energy-range'); r.value = 815;"
+        " r.dispatchEvent(new Event('input')); })()")  # fmt: skip
+    page.wait_for_function(f"() => walkerDashboard.rendered > {seq}", timeout=60_000)
+    page.wait_for_function("() => walkerDashboard.result.pushes.length === 0", timeout=60_000)
+    assert _js(page, "walkerDashboard.pushes.pushes") == []
+    assert page.locator("#push-readout").is_hidden()
+    # a bad push value is refused with a message naming the field
+    page.fill("#push-dx", "12")
+    page.click("#push")
+    page.wait_for_function("() => !document.getElementById('message').hidden", timeout=10_000)
+    assert "push dx" in page.inner_text("#message")
+    assert _js(page, "walkerDashboard.pushes.pushes") == []
