@@ -192,11 +192,10 @@ def _run_pushed(params, ground, pushes, state, feet, contact, next_leg, par, pac
         n_local = n_samples - k0 if aligned else 0
         cap = event_capacity(span, params)
         stop = 0
-        if order:
-            probe = _run(state, feet, contact, next_leg, par, packed, span, sample_dt, 0, rtol,
-                         atol, cap)  # fmt: skip
-            hits = np.flatnonzero(t0 + probe["sections"][0] >= pushes[order[0]].time)
-            stop = int(hits[0]) + 1 if hits.size else 0
+        if order and pushes[order[0]].time <= t0 + span:
+            stop = _crossing_at_or_after(pushes[order[0]].time - t0, span, state, feet,
+                                         contact, next_leg, par, packed, sample_dt, rtol, atol,
+                                         cap)  # fmt: skip
         raw = _run(state, feet, contact, next_leg, par, packed, span, sample_dt, n_local, rtol,
                    atol, cap, stop)  # fmt: skip
         pieces.append((t0, k0, raw))
@@ -231,6 +230,28 @@ def _run_pushed(params, ground, pushes, state, feet, contact, next_leg, par, pac
     return _splice(pieces, status, t_end, sample_dt, references), tuple(
         records[i] for i in range(len(pushes))
     )
+
+
+PROBE_WINDOW = 2.0  # s past a push's time a probe run first looks for its VLO
+
+
+def _crossing_at_or_after(t_push, span, state, feet, contact, next_leg, par, packed, sample_dt,
+                          rtol, atol, cap) -> int:  # fmt: skip
+    """How many VLO crossings a run from `state` makes up to the first one at or after t_push
+    (s, from the run's start) within `span`, or 0 if there is none: probe runs without samples,
+    to t_push + `PROBE_WINDOW` first, then further (the steps before the last are those of the
+    full run, so the count is the full run's)."""
+    window = PROBE_WINDOW
+    while True:
+        probe_span = min(span, max(t_push, 0.0) + window)
+        probe = _run(state, feet, contact, next_leg, par, packed, probe_span, sample_dt, 0, rtol,
+                     atol, cap)  # fmt: skip
+        hits = np.flatnonzero(probe["sections"][0] >= t_push)
+        if hits.size:
+            return int(hits[0]) + 1
+        if probe_span >= span or probe["status"] != eng.STATUS_COMPLETED:
+            return 0
+        window *= 4.0
 
 
 def _splice(pieces, status, t_end, sample_dt, references) -> dict:
