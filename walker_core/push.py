@@ -114,7 +114,7 @@ def as_pushes(pushes: object) -> tuple[Push, ...]:
             try:
                 p = Push(**p)
             except ValueError as exc:
-                raise ValueError(str(exc).replace("push.", f"pushes[{i}].", 1)) from None
+                raise ValueError(str(exc).replace("push.", f"pushes[{i}].")) from None
         elif not isinstance(p, Push):
             raise ValueError(f"pushes[{i}] must be a Push or a dict, got {type(p).__name__}")
         out.append(p)
