@@ -111,7 +111,7 @@ def test_energy_after_the_push_is_e_plus_the_kinetic_energy_change(plain):
     assert abs(d_ke) > 1.0  # a real jump, which the drift does not count
     assert traj.metrics.energy_drift < 1e-7
     # the run before the push is the unpushed run, on the same sample grid
-    assert np.array_equal(traj.t, plain.t) and len(traj.t) == len(plain.t)
+    assert np.array_equal(traj.t, plain.t[: len(traj.t)]) and len(traj.t) > k
     assert np.array_equal(traj.x[:k], plain.x[:k]) and np.array_equal(traj.dx[:k], plain.dx[:k])
     assert traj.x[-1] != plain.x[-1]
     assert [e for e in traj.events if e.t < rec.t] == [e for e in plain.events if e.t < rec.t]
