@@ -81,17 +81,19 @@ def test_push_button_pushes_the_walker_live(page):
 
 def test_readout_shows_the_gaits_robustness(page):
     page.wait_for_function(
-        "() => /max step down [0-9.]+ mm, push \\+[0-9.]+ \\/ -[0-9.]+ m\\/s/"
+        "() => /max step down [0-9.]+ mm, push \\+[0-9.]+\\/-[0-9.]+ m\\/s/"
         ".test(document.getElementById('robustness').textContent)",
         timeout=120_000,
     )
     text = page.inner_text("#robustness")
-    m = re.search(r"gait (\d+): max step down ([0-9.]+) mm, push \+([0-9.]+) / -([0-9.]+)", text)
+    m = re.search(r"max step down ([0-9.]+) mm, push \+([0-9.]+)/-([0-9.]+) m/s", text)
     assert m, text
     res = _js(page, "walkerDashboard.robustness")
     step = res["results"]["step_down"]["limit"]
-    assert float(m.group(2)) == pytest.approx(step * 1000, abs=0.051)
-    assert float(m.group(3)) == pytest.approx(res["results"]["push_forward"]["limit"], abs=0.0051)
+    assert float(m.group(1)) == pytest.approx(step * 1000, abs=0.051)
+    assert float(m.group(2)) == pytest.approx(res["results"]["push_forward"]["limit"], abs=0.0051)
+    assert float(m.group(3)) == pytest.approx(res["results"]["push_backward"]["limit"], abs=0.0051)
+    assert res["gait_index"] == 0 and "gait 1" in page.get_attribute("#robustness", "title")
     assert "rho" in page.inner_text("#stability")  # beside the spectral radius
 
 

@@ -253,7 +253,10 @@ function robustnessText(res, index) {
     if (!x || x.limit === null || x.limit === undefined) return "none";
     return `${x.limit_censored ? ">= " : ""}${sign}${(x.limit * scale).toFixed(digits)}`;
   };
-  return `gait ${index + 1}: max step down ${limit("step_down", 1000, 1)} mm, push ${limit("push_forward", 1, 2, "+")} / ${limit("push_backward", 1, 2, "-")} m/s`;
+  const el = $("robustness");
+  el.title = `Robustness of gait ${index + 1} (${el.dataset.title})`;
+  el.dataset.gait = String(index + 1);
+  return `max step down ${limit("step_down", 1000, 1)} mm, push ${limit("push_forward", 1, 2, "+")}/${limit("push_backward", 1, 2, "-")} m/s`;
 }
 
 function onState(msg) {
