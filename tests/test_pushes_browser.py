@@ -45,34 +45,36 @@ def _js(page, expr: str):
 
 
 def test_push_button_pushes_the_walker_live(page):
-    page.wait_for_function("() => walkerDashboard.t > 1.0 && walkerDashboard.t < 6.0",
+    page.wait_for_function("() => walkerDashboard.t > 1.0 && walkerDashboard.t < 3.0",
                            timeout=60_000)  # fmt: skip
     assert page.locator("#push-readout").is_hidden()
     before = _js(page, "walkerDashboard.result")
     assert before["pushes"] == []
     seq = _js(page, "walkerDashboard.rendered")
-    page.fill("#push-dx", "0.3")
+    page.fill("#push-dx", "0.1")
     page.fill("#push-dy", "0")
     page.click("#push")
     page.wait_for_function(f"() => walkerDashboard.rendered > {seq}", timeout=60_000)
+    t_loaded = _js(page, "walkerDashboard.t")
     pressed = _js(page, "walkerDashboard.pushes.pushes")
-    assert len(pressed) == 1 and pressed[0]["dx"] == 0.3 and pressed[0]["time"] > 1.0
+    assert len(pressed) == 1 and pressed[0]["dx"] == 0.1 and pressed[0]["time"] > 1.0
+    # the animation did not restart at 0 with the pushed run (the scene keeps its time)
+    assert t_loaded >= pressed[0]["time"] - 0.1
     res = _js(page, "walkerDashboard.result")
     (p,) = res["pushes"]
     assert p["applied"] and p["time"] == pressed[0]["time"] and p["t"] >= p["time"]
     # the readout says what happened, and the outcome
     line = page.inner_text("#push-readout")
-    assert f"pushed +0.30 m/s forward at t = {p['t']:.2f} s" in line
+    assert f"pushed +0.10 m/s forward at t = {p['t']:.2f} s" in line
     assert "then " in line
     # the run changed: readout, panels (Figure 4 marks the push)
     assert res["metrics"]["mean_speed"] != before["metrics"]["mean_speed"]
     names = _js(page, "document.getElementById('fig4').data.map(t => t.name)")
-    assert any(n.startswith("push +0.30 m/s forward") for n in names), names
-    # the tab's 3D scene has the pushed run and its animation did not restart at 0
+    assert any(n.startswith("push +0.10 m/s forward") for n in names), names
+    # the tab's 3D scene has the pushed run
     state = _js(page, "fetch(`/api/dashboard/sessions/${walkerDashboard.sid}/state`)"
                 ".then(r => r.json())")  # fmt: skip
     assert state["status"] == res["status"]
-    assert _js(page, "walkerDashboard.t") >= min(pressed[0]["time"], p["t"]) - 0.1
     run = _js(page, "fetch(`/api/dashboard/sessions/${walkerDashboard.sid}/trajectory.json`)"
               ".then(r => r.json())")  # fmt: skip
     assert run["pushes"][0]["applied"] and run["pushes"][0]["t"] == p["t"]
