@@ -676,20 +676,36 @@ def _runs(stable: np.ndarray) -> list[tuple[int, int, bool]]:
     return out
 
 
-def branch_diagram_figure(branches, quantity: str = "y", marker: float | None = None) -> dict:
+BRANCH_AXES = {  # parameter: (axis title, its SI unit, SI value / shown value)
+    "touchdown_angle": ("touchdown angle (deg)", "deg", 1.0),
+    "stiffness": ("stiffness (kN/m)", "N/m", 1000.0),
+    "energy": ("energy (J)", "J", 1.0),
+}
+
+
+def branch_diagram_figure(
+    branches,
+    quantity: str = "y",
+    marker: float | None = None,
+    *,
+    parameter: str | None = None,
+    span: Sequence[float] | None = None,
+) -> dict:
     """Bifurcation diagram of `walker_core.GaitBranch`es: VLO height y (or mean speed) against the
     branch parameter; stable parts solid, unstable dashed (period-2 branches thinner, both VLO
     heights of the orbit); bifurcations marked with their kind (F, PD, NS, SB, BP; hover for
-    the name, value and multipliers); `marker` (a parameter value) as a vertical line."""
+    the name, value and multipliers); `marker` (a parameter value) as a vertical line (shape
+    named "current value"). `parameter`: the axis when `branches` may be empty (else theirs);
+    `span` = (low, high): the x axis range (the range the branches were sought in). Values in
+    the parameter's SI unit (N/m for stiffness; the axis shows kN/m). `layout.meta`: parameter,
+    unit, quantity, scale (SI / shown), branches (count), bifurcations ([{kind, value}], value
+    as shown)."""
     if quantity not in BRANCH_QUANTITIES:
         raise ValueError(f"quantity = {quantity!r}: use 'y' or 'speed'")
     y_label = BRANCH_QUANTITIES[quantity][0]
     data: list[dict] = []
-    parameter = branches[0].parameter if branches else "touchdown_angle"
-    unit = branches[0].unit if branches else "deg"
-    scale = 1000.0 if parameter == "stiffness" else 1.0
-    x_label = {"touchdown_angle": "touchdown angle (deg)", "stiffness": "stiffness (kN/m)",
-               "energy": "energy (J)"}[parameter]  # fmt: skip
+    parameter = branches[0].parameter if branches else (parameter or "touchdown_angle")
+    x_label, unit, scale = BRANCH_AXES[parameter]
     shown = {True: False, False: False}
     for n, b in enumerate(branches):
         x = np.asarray(b.parameter_values, dtype=float) / scale
@@ -729,15 +745,23 @@ def branch_diagram_figure(branches, quantity: str = "y", marker: float | None = 
         "Gait branches: "
         + ("VLO height" if quantity == "y" else "mean speed")
         + f" against {x_label} (stable solid, unstable dashed)",
-        xaxis=_axis(x_label),
+        xaxis=_axis(x_label, **({} if span is None else
+                                 {"range": [float(span[0]) / scale, float(span[1]) / scale]})),
         yaxis=_axis(y_label),
         legend={"orientation": "h", "y": -0.18},
-    )
+    )  # fmt: skip
     if marker is not None:
         layout["shapes"] = [{
-            "type": "line", "xref": "x", "yref": "paper", "x0": float(marker) / scale,
-            "x1": float(marker) / scale, "y0": 0, "y1": 1,
+            "type": "line", "name": "current value", "xref": "x", "yref": "paper",
+            "x0": float(marker) / scale, "x1": float(marker) / scale, "y0": 0, "y1": 1,
             "line": {"color": "#444", "width": 1, "dash": "dot"},
+            "label": {"text": "current", "textposition": "end", "textangle": 0,
+                      "yanchor": "top", "font": {"size": 10, "color": "#444"}},
         }]  # fmt: skip
-    layout["meta"] = {"parameter": parameter, "unit": unit, "quantity": quantity}
+    layout["meta"] = {
+        "parameter": parameter, "unit": unit, "quantity": quantity, "scale": scale,
+        "branches": len(branches),
+        "bifurcations": [{"kind": bif.kind, "value": bif.parameter_value / scale}
+                         for b in branches for bif in b.bifurcations],
+    }  # fmt: skip
     return {"data": data, "layout": layout}

@@ -393,9 +393,11 @@ def test_clicking_a_stability_map_cell_sets_the_sliders(tab):
 
     tab.page.route("**/api/figures/stability-map/stand-in?*", figure)
     tab.page.click("#map-compute")
-    tab.page.wait_for_function(
-        "() => document.getElementById('stability-map').data?.length >= 3", timeout=20_000
+    tab.page.wait_for_function(  # the coarse picture first (the same stand-in), then the map
+        "() => / cells stable/.test(document.getElementById('map-status').textContent)",
+        timeout=20_000,
     )
+    assert tab.js("document.getElementById('stability-map').data.length") >= 3
     assert "3 of 6 cells stable" in tab.page.inner_text("#map-status")
     tab.page.locator("#stability-map").scroll_into_view_if_needed()  # below the first screen
     xy = tab.js(

@@ -7,8 +7,9 @@ export class ApiError extends Error {}
 let sessionToken = null;
 export function setSessionToken(get) { sessionToken = get; }
 
-/** fetch JSON; throws ApiError with the server's `detail` (or "unreachable"), AbortError as is. */
-export async function requestJSON(path, { method = "GET", body, signal } = {}) {
+/** fetch JSON; throws ApiError with the server's `detail` (or "unreachable"), AbortError as is.
+ *  onStatus(code), if given, gets the HTTP status first (200 or 202, 404, 429...). */
+export async function requestJSON(path, { method = "GET", body, signal, onStatus } = {}) {
   let response;
   const headers = body === undefined ? {} : { "Content-Type": "application/json" };
   if (sessionToken && /[?&]session=/.test(path)) headers["X-Walker-Session-Token"] = await sessionToken();
@@ -23,6 +24,7 @@ export async function requestJSON(path, { method = "GET", body, signal } = {}) {
     if (err.name === "AbortError") throw err;
     throw new ApiError(`The server is unreachable (${method} ${path}): ${err.message}. Is "walker serve" running?`);
   }
+  if (onStatus) onStatus(response.status);
   const text = await response.text();
   let data = null;
   try { data = text ? JSON.parse(text) : null; } catch { data = null; }

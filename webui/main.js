@@ -2,6 +2,7 @@
 // readout and this tab's 3D scene; playback over the session websocket; gaits and the map.
 
 import { ApiError, clearMessage, requestJSON, showMessage } from "./api.js";
+import { GaitBranches } from "./branches.js";
 import { Controls, paramsFromURL, writeURL } from "./controls.js";
 import { Options } from "./options.js";
 import { Panels } from "./panels.js";
@@ -23,6 +24,7 @@ const state = (window.walkerDashboard = {
 let inflight = null, gaitsInflight = null, timer = null, gaitsTimer = null;
 let controls, panels, session, map, viewer, options;
 let dragging = false; // a slider's thumb is held down
+let branches; // the gait-branches panel
 const SLIDER_KEYS = new Set(["ArrowLeft", "ArrowRight", "ArrowUp", "ArrowDown", "PageUp", "PageDown", "Home", "End"]);
 
 const $ = (id) => document.getElementById(id);
@@ -247,9 +249,11 @@ async function main() {
   state.renderScale = viewer.scale;
   session.attachViewer($("viewer"));
   map = new StabilityMap({ onPick: (p) => controls.set(p, "map"), onError: showMessage });
+  branches = new GaitBranches({ onPick: (p) => controls.set(p, "branches"), onError: showMessage });
   controls = new Controls($("sliders"), defaults.fields, (params, source) => {
     writeURL(params);
     map.setParams(params);
+    branches.setParams(params);
     schedule(source === "slider" ? SLIDER_DEBOUNCE_MS : 0);
   });
   options = new Options(defaults.presets || {}, (source) => {

@@ -1,8 +1,15 @@
-// The stability-map panel: computed on demand by /api/stability-maps (with progress), drawn by
-// GET /api/figures/stability-map/{job id}, the job id cached per request;
-// a click on a cell sets the touchdown angle and stiffness sliders.
+// The stability-map panel: computed on demand by /api/stability-maps jobs (with progress), drawn
+// by GET /api/figures/stability-map/{job id}. Progressive: a coarse grid over the same axes
+// (COARSE_FACTOR fewer cells each way, a small job of its own) is drawn first, then the full
+// grid replaces it. Finished job ids are cached per request; a newer compute stops the older
+// one (and cancels the jobs this tab started); a click on a cell sets the touchdown angle and
+// stiffness sliders.
 
 import { requestJSON } from "./api.js";
+
+export const COARSE_FACTOR = 4; // the first picture: 1/4 of the cells along each axis
+const COARSE_MIN_CELLS = 600; // a grid this small is computed at once, without a coarse picture
+const POLL_MS = 200;
 
 function parseAxis(text, name, unitScale, unit) {
   const parts = String(text).split(":").map((p) => Number(p.trim()));
@@ -12,6 +19,22 @@ function parseAxis(text, name, unitScale, unit) {
   }
   return { start: parts[0] * unitScale, stop: parts[1] * unitScale, num: parts[2] };
 }
+
+const grid = (body) => `${body.touchdown_angles.num} x ${body.stiffnesses.num}`;
+const cells = (body) => body.touchdown_angles.num * body.stiffnesses.num;
+
+/** The coarse request over the same axes, or null when the grid is small enough as it is. */
+export function coarseRequest(body) {
+  if (cells(body) < COARSE_MIN_CELLS) return null;
+  const thin = (axis) => ({ ...axis, num: Math.max(2, Math.ceil(axis.num / COARSE_FACTOR)) });
+  return { ...body, touchdown_angles: thin(body.touchdown_angles), stiffnesses: thin(body.stiffnesses) };
+}
+
+const sleep = (ms, signal) => new Promise((resolve, reject) => {
+  const stop = () => { clearTimeout(t); reject(new DOMException("stopped", "AbortError")); };
+  const t = setTimeout(() => { signal.removeEventListener("abort", stop); resolve(); }, ms);
+  signal.addEventListener("abort", stop, { once: true });
+});
 
 export class StabilityMap {
   /** onPick({touchdown_angle, stiffness}) when a cell is clicked; onError(text). */
@@ -25,7 +48,7 @@ export class StabilityMap {
     this.button = document.getElementById("map-compute");
     this.marker = null;
     this.shown = null;
-    this.running = null;
+    this.run = null; // the compute in progress: {key, controller, owned: Set of job ids}
     this.button.addEventListener("click", () => this.compute(this.params));
   }
 
@@ -37,8 +60,9 @@ export class StabilityMap {
       const i = this.el.data.findIndex((tr) => tr.name === "current parameters");
       if (i >= 0) Plotly.restyle(this.el, { x: [[this.marker[0]]], y: [[this.marker[1]]] }, [i]);
     }
-    const stale = this.shown && this.shown.energy !== params.energy;
-    this.status.textContent = stale ? `map shown is for E = ${this.shown.energy} J; press compute for E = ${params.energy} J` : this.status.textContent;
+    if (!this.shown || this.run) return;
+    const stale = this.shown.energy !== params.energy;
+    this.status.textContent = stale ? `map shown is for E = ${this.shown.energy} J; press compute for E = ${params.energy} J` : this.shown.status;
   }
 
   request(params) {
@@ -51,53 +75,109 @@ export class StabilityMap {
     };
   }
 
+  /** Stop the compute in progress: its polling ends, and the jobs this tab started are cancelled. */
+  stop() {
+    const run = this.run;
+    if (!run) return;
+    this.run = null;
+    run.controller.abort();
+    for (const id of run.owned) {
+      requestJSON(`/api/stability-maps/${encodeURIComponent(id)}`, { method: "DELETE" }).catch(() => {});
+    }
+  }
+
   async compute(params) {
-    let body;
-    try { body = this.request(params); } catch (err) { this.onError(err.message); return; }
-    const key = JSON.stringify(body);
-    this.running = key;
+    let fine;
+    try { fine = this.request(params); } catch (err) { this.onError(err.message); return; }
+    const key = JSON.stringify(fine);
+    if (this.run && this.run.key === key) return; // this very map is being computed
+    this.stop();
+    const run = (this.run = { key, controller: new AbortController(), owned: new Set() });
+    this.el.dataset.grids = "";
     try {
-      let jobId = this.cache.get(key);
-      if (!jobId) {
-        this.progress.hidden = false;
-        this.progress.value = 0;
-        this.status.textContent = "starting...";
-        let job = await requestJSON("/api/stability-maps", { method: "POST", body });
-        while (job.status === "queued" || job.status === "running") {
-          if (this.running !== key) return;
-          this.progress.value = job.total ? job.done / job.total : 0;
-          this.status.textContent = `${job.done} of ${job.total} cells`;
-          await new Promise((r) => setTimeout(r, 250));
-          job = await requestJSON(`/api/stability-maps/${job.id}`);
-        }
-        if (job.status !== "finished") throw new Error(`stability map ${job.status}: ${job.error || "no result"}`);
-        jobId = job.id;
-        this.cache.set(key, jobId);
+      const coarse = this.cache.has(key) ? null : coarseRequest(fine);
+      let prefix = "";
+      if (coarse) {
+        const id = await this._job(run, coarse, `computing a first coarse ${grid(coarse)} picture`);
+        await this._draw(run, id, coarse, "coarse");
+        prefix = `coarse ${grid(coarse)} shown; `;
+        this.status.textContent = `${prefix}computing ${grid(fine)}: 0 %`;
       }
-      const m = this.marker || [params.touchdown_angle, params.stiffness / 1000];
-      // the figure of the finished job, by its id (the map itself is never posted back)
-      let fig;
-      try {
-        fig = await requestJSON(`/api/figures/stability-map/${encodeURIComponent(jobId)}?marker_x=${m[0]}&marker_y=${m[1]}`);
-      } catch (err) {
-        this.cache.delete(key); // expired on the server: computed again on the next press
-        throw err;
-      }
-      await Plotly.react(this.el, fig.data, fig.layout, { responsive: true, displaylogo: false,
-        toImageButtonOptions: { format: "png", filename: "walker-stability-map", scale: 2 } });
-      if (!this.el._walkerBound) {
-        this.el.on("plotly_click", (ev) => this._click(ev));
-        this.el._walkerBound = true;
-      }
-      this.shown = { energy: body.energy };
+      const id = await this._job(run, fine, `${prefix}computing ${grid(fine)}`);
+      const fig = await this._draw(run, id, fine, "fine");
       const meta = fig.layout.meta || {};
-      this.status.textContent = `E = ${body.energy} J: ${meta.stable_cells} of ${meta.cells} cells stable. Click a cell to walk there.`;
+      this.shown.status = `E = ${fine.energy} J: ${meta.stable_cells} of ${meta.cells} cells stable (${grid(fine)}). Click a cell to walk there.`;
+      this.status.textContent = this.shown.status;
     } catch (err) {
+      if (err.name === "AbortError") return; // a newer compute took over
       this.status.textContent = "";
       this.onError(err.message);
     } finally {
-      this.progress.hidden = true;
+      if (this.run === run) {
+        this.run = null;
+        this.progress.hidden = true;
+      }
     }
+  }
+
+  /** The id of the finished job of `body` (cached, or started and polled to the end). */
+  async _job(run, body, what) {
+    const key = JSON.stringify(body);
+    const cached = this.cache.get(key);
+    if (cached) return cached;
+    const signal = run.controller.signal;
+    this.progress.hidden = false;
+    this.progress.value = 0;
+    this.status.textContent = `${what}: starting...`;
+    let started = 0;
+    let job = await requestJSON("/api/stability-maps", { method: "POST", body, signal, onStatus: (s) => { started = s; } });
+    if (started === 202) run.owned.add(job.id); // new: this tab's to cancel (200: shared with another request)
+    for (let lost = 0; job.status === "queued" || job.status === "running";) {
+      this.progress.value = job.total ? job.done / job.total : 0;
+      this.status.textContent = `${what}: ${Math.floor((100 * job.done) / Math.max(1, job.total))} %`;
+      await sleep(POLL_MS, signal);
+      let code = 0;
+      try {
+        job = await requestJSON(`/api/stability-maps/${encodeURIComponent(job.id)}`, { signal, onStatus: (s) => { code = s; } });
+      } catch (err) {
+        if (code !== 404 || lost++) throw err;
+        // cancelled elsewhere (an identical request of another tab that moved on): start it again
+        job = await requestJSON("/api/stability-maps", { method: "POST", body, signal });
+        run.owned.add(job.id);
+      }
+    }
+    run.owned.delete(job.id);
+    if (job.status !== "finished") throw new Error(`stability map ${job.status}: ${job.error || "no result"}`);
+    this.cache.set(key, job.id);
+    this.progress.value = 1;
+    return job.id;
+  }
+
+  /** Draw the figure of finished job `id` (the map itself is never posted back). */
+  async _draw(run, id, body, stage) {
+    const key = JSON.stringify(body);
+    const m = this.marker || [body.touchdown_angles.start, body.stiffnesses.start / 1000];
+    let fig;
+    try {
+      fig = await requestJSON(`/api/figures/stability-map/${encodeURIComponent(id)}?marker_x=${m[0]}&marker_y=${m[1]}`,
+        { signal: run.controller.signal });
+    } catch (err) {
+      if (err.name !== "AbortError") this.cache.delete(key); // expired on the server: computed again next time
+      throw err;
+    }
+    if (this.run !== run) throw new DOMException("stopped", "AbortError");
+    await Plotly.react(this.el, fig.data, fig.layout, { responsive: true, displaylogo: false,
+      toImageButtonOptions: { format: "png", filename: "walker-stability-map", scale: 2 } });
+    if (!this.el._walkerBound) {
+      this.el.on("plotly_click", (ev) => this._click(ev));
+      this.el._walkerBound = true;
+    }
+    this.shown = { energy: body.energy, status: this.status.textContent };
+    // observable for tests and curious readers: the grids drawn by the latest compute, in order
+    const size = `${body.touchdown_angles.num}x${body.stiffnesses.num}`;
+    this.el.dataset.grids = `${this.el.dataset.grids || ""} ${size}`.trim();
+    this.el.dataset.stage = stage;
+    return fig;
   }
 
   _click(ev) {

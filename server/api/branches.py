@@ -35,7 +35,9 @@ def run_branches(req: BranchesRequest) -> dict[str, Any]:
     }
 
 
-def _cached(rt: Runtime, req: BranchesRequest) -> bytes:
+def cached_branches(rt: Runtime, req: BranchesRequest) -> bytes:
+    """The encoded BranchesResponse of `req`, from the runtime's gait cache or computed (and
+    kept there): shared by this route and the dashboard's `POST /api/figures/branches`."""
     key = "branches:" + req.model_dump_json()
     body = rt.gaits.get(key)
     if body is None:
@@ -52,5 +54,5 @@ async def branches_route(body: BranchesRequest, request: Request) -> Response:
     with stability and bifurcations (fold, period_doubling, neimark_sacker, symmetry_breaking,
     branch_point) and where each branch ends."""
     rt = runtime(request.app)
-    content = await rt.run(_cached, rt, body)
+    content = await rt.run(cached_branches, rt, body)
     return Response(content, media_type="application/json")

@@ -1,9 +1,9 @@
 """The dashboard: the page and its files (`pages`), the figure routes behind its panels
-(`panels`), one session per browser tab with its control websocket and downloads (`sessions`),
-the viser 3D scene animated by one thread (`scene`) and the websocket relay to it (`relay`), all
-on the app's one port. Exposes `mount(app)` and `lifespan(app)`; imports `server.figures`, the
-request schemas and encoding of `server.api`, and `walker_core`; nothing from `server.report`
-or `server.cli`.
+(`panels`; the gait-branches diagram: `branches`), one session per browser tab with its control
+websocket and downloads (`sessions`), the viser 3D scene animated by one thread (`scene`) and the
+websocket relay to it (`relay`), all on the app's one port. Exposes `mount(app)` and
+`lifespan(app)`; imports `server.figures`, the request schemas and encoding of `server.api`, and
+`walker_core`; nothing from `server.report` or `server.cli`.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from contextlib import asynccontextmanager
 from fastapi import FastAPI
 from starlette.concurrency import run_in_threadpool
 
-from . import pages, panels, relay, scene, sessions
+from . import branches, pages, panels, relay, scene, sessions
 
 __all__ = ["lifespan", "mount"]
 
@@ -23,6 +23,7 @@ def mount(app: FastAPI) -> None:
     """Add the dashboard's routes to app."""
     sessions.mount(app)
     panels.mount(app)
+    branches.mount(app)
     pages.mount(app)
 
 
