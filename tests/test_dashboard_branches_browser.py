@@ -130,6 +130,7 @@ def test_branches_card_draws_the_diagram_marks_the_value_and_follows_the_sliders
     assert "diagram shown is for" not in page.inner_text("#branches-status")
 
     # a click on the fold's marker walks there: the touchdown angle slider is set
+    card.scroll_into_view_if_needed()  # typing in the number boxes scrolled to them
     xy = page.evaluate(
         "(() => { const el = document.getElementById('branches-plot'); const f = el._fullLayout;"
         " const t = el.data.find((t) => t.text && t.text[0] === 'F' && t.x[0] < 76.5);"

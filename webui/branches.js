@@ -113,6 +113,8 @@ export class GaitBranches {
       const fig = await requestJSON(`/api/figures/branches?quantity=${this.quantity.value}&marker=${marker}`,
         { method: "POST", body: req, signal: run.controller.signal });
       if (this.inflight !== run) return;
+      // a zoom is kept while the same diagram is redrawn, not onto another parameter or range
+      fig.layout.uirevision = `${req.parameter} ${req.low} ${req.high} ${this.quantity.value}`;
       await Plotly.react(this.el, fig.data, fig.layout, { responsive: true, displaylogo: false,
         toImageButtonOptions: { format: "png", filename: `walker-branches-${req.parameter}`, scale: 2 } });
       if (!this.el._walkerBound) {

@@ -8,7 +8,7 @@
 import { requestJSON } from "./api.js";
 
 export const COARSE_FACTOR = 4; // the first picture: 1/4 of the cells along each axis
-const COARSE_MIN_CELLS = 600; // a grid this small is computed at once, without a coarse picture
+const COARSE_MIN_CELLS = 150; // a grid this small is computed at once (a coarse job of it would be a few cells)
 const POLL_MS = 200;
 
 function parseAxis(text, name, unitScale, unit) {
@@ -29,6 +29,8 @@ export function coarseRequest(body) {
   const thin = (axis) => ({ ...axis, num: Math.max(2, Math.ceil(axis.num / COARSE_FACTOR)) });
   return { ...body, touchdown_angles: thin(body.touchdown_angles), stiffnesses: thin(body.stiffnesses) };
 }
+
+const cancelJob = (id) => requestJSON(`/api/stability-maps/${encodeURIComponent(id)}`, { method: "DELETE" }).catch(() => {});
 
 const sleep = (ms, signal) => new Promise((resolve, reject) => {
   const stop = () => { clearTimeout(t); reject(new DOMException("stopped", "AbortError")); };
@@ -81,9 +83,12 @@ export class StabilityMap {
     if (!run) return;
     this.run = null;
     run.controller.abort();
-    for (const id of run.owned) {
-      requestJSON(`/api/stability-maps/${encodeURIComponent(id)}`, { method: "DELETE" }).catch(() => {});
-    }
+    for (const id of run.owned) cancelJob(id);
+  }
+
+  /** Throws AbortError when `run` is no longer the compute in progress. */
+  _alive(run) {
+    if (this.run !== run) throw new DOMException("stopped", "AbortError");
   }
 
   async compute(params) {
@@ -130,9 +135,12 @@ export class StabilityMap {
     this.progress.value = 0;
     this.status.textContent = `${what}: starting...`;
     let started = 0;
-    let job = await requestJSON("/api/stability-maps", { method: "POST", body, signal, onStatus: (s) => { started = s; } });
+    // not aborted half-way (the job's id would be lost): a job started for a stopped run is cancelled
+    let job = await requestJSON("/api/stability-maps", { method: "POST", body, onStatus: (s) => { started = s; } });
     if (started === 202) run.owned.add(job.id); // new: this tab's to cancel (200: shared with another request)
+    if (this.run !== run && started === 202) cancelJob(job.id);
     for (let lost = 0; job.status === "queued" || job.status === "running";) {
+      this._alive(run);
       this.progress.value = job.total ? job.done / job.total : 0;
       this.status.textContent = `${what}: ${Math.floor((100 * job.done) / Math.max(1, job.total))} %`;
       await sleep(POLL_MS, signal);
@@ -165,7 +173,7 @@ export class StabilityMap {
       if (err.name !== "AbortError") this.cache.delete(key); // expired on the server: computed again next time
       throw err;
     }
-    if (this.run !== run) throw new DOMException("stopped", "AbortError");
+    this._alive(run);
     await Plotly.react(this.el, fig.data, fig.layout, { responsive: true, displaylogo: false,
       toImageButtonOptions: { format: "png", filename: "walker-stability-map", scale: 2 } });
     if (!this.el._walkerBound) {
