@@ -100,15 +100,19 @@ def newton_in(p: WalkerParams, y: float, dy: float):
 
 def recall(args) -> None:
     rng = np.random.default_rng(args.seed)
-    xs = np.sort(rng.uniform(60.0, 80.0, args.n))
-    ys = np.sort(rng.uniform(5_000.0, 30_000.0, args.n))
+    if args.axes == "random":
+        xs = np.sort(rng.uniform(60.0, 80.0, args.n))
+        ys = np.sort(rng.uniform(5_000.0, 30_000.0, args.n))
+    else:
+        xs = np.linspace(60.0, 80.0, args.n)
+        ys = np.linspace(5_000.0, 30_000.0, args.n)
     flat = rng.choice(args.n * args.n, size=args.cells, replace=False)
     cells = sorted((int(f) // args.n, int(f) % args.n) for f in flat)
     runner = TimedRunner()
     t0 = time.process_time()
     grid = gg.walking_gaits_on_grid(base(args.energy), NAMES, xs, ys, runner)
     cpu = time.process_time() - t0
-    print(f"map {args.n} x {args.n}, random axes (seed {args.seed}), {args.energy:g} J: CPU "
+    print(f"map {args.n} x {args.n}, {args.axes} axes (seed {args.seed}), {args.energy:g} J: CPU "
           f"{cpu:.1f} s in one process ({stage_text(runner.cpu)}), "
           f"{sum(len(c) for r in grid.rows for c in r)} gaits")  # fmt: skip
     cache_path = Path(args.cache)
@@ -149,7 +153,7 @@ def recall(args) -> None:
           f"(cache {cache_path}, {len(cache)} cells)")  # fmt: skip
     print(f"RECALL: {found} / {total} gaits ({100.0 * found / max(total, 1):.2f} %), stable "
           f"{stable_found} / {stable}, false {false}, extra (not in the brute force) {extra}; "
-          f"sample {len(cells)} cells of {args.n} x {args.n}, seed {args.seed}, "
+          f"sample {len(cells)} cells of {args.n} x {args.n} ({args.axes} axes), seed {args.seed}, "
           f"{args.energy:g} J, brute force n {args.brute_n}, line {args.brute_line}")  # fmt: skip
     if args.per_cell:
         print(f"per-cell search alone: {per_cell_found} / {total} "
@@ -229,6 +233,8 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=100, help="grid size (n x n)")
     ap.add_argument("--cells", type=int, default=300, help="random cells checked (0: none)")
     ap.add_argument("--seed", type=int, default=11)
+    ap.add_argument("--axes", choices=("linspace", "random"), default="linspace",
+                    help="evenly spaced (as bench_gaits.py) or sorted uniform random values")
     ap.add_argument("--energy", type=float, default=816.0)
     ap.add_argument("--brute-n", type=int, default=40)
     ap.add_argument("--brute-line", type=int, default=200)

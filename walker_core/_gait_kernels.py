@@ -361,6 +361,73 @@ def coarse_grid(par, energy, y_lo, y_hi, n_coarse, seed_rtol, counts):
     return box_y0, box_y1, box_d0, box_d1, cy, cd
 
 
+def symmetric_gaits(par, energy, ys, rtol, atol, seed_rtol, res_tol, found, n_found, counts):
+    """Symmetric gaits (dy = 0 at VLO) from a scan of dy'(y, 0) at the points `ys` (in
+    increasing order, at `seed_rtol`): each sign change between two walking steps is refined by
+    Illinois root finding and kept when y' = y there (period 1), then polished by Newton and
+    added to the first n_found rows of `found` (fixed points closer than 1e-7 are merged).
+    Adds [calls, flight steps, valid steps, walking steps] of the scan's points (calls also
+    count the refinement's) to `counts`; returns the new number of rows."""
+    n_scan = ys.shape[0]
+    g = np.empty(n_scan)
+    ok = np.zeros(n_scan, dtype=np.bool_)
+    row = np.empty(N_COLS)
+    for i in range(n_scan):
+        o, y1, dy1, _, _, _, fl, _ = step_map(par, energy, ys[i], 0.0, seed_rtol, seed_rtol)
+        counts[0] += 1.0
+        if o != INVALID:
+            counts[2] += 1.0
+        if fl > 0.0:
+            counts[1] += 1.0
+        ok[i] = o == OK
+        if ok[i]:
+            counts[3] += 1.0
+        g[i] = dy1
+    for i in range(n_scan - 1):
+        if not (ok[i] and ok[i + 1]) or (g[i] > 0.0) == (g[i + 1] > 0.0):
+            continue
+        a = ys[i]
+        b = ys[i + 1]
+        ga = g[i]
+        gb = g[i + 1]
+        side = 0
+        good = True
+        ym = a
+        y1 = math.nan
+        for _ in range(60):
+            if b - a < 1e-10:
+                break
+            ym = b - gb * (b - a) / (gb - ga)
+            if not (a < ym < b):
+                ym = 0.5 * (a + b)
+            o, y1, gm, _, _, _, _, _ = step_map(par, energy, ym, 0.0, seed_rtol, seed_rtol)
+            counts[0] += 1.0
+            if o != OK:
+                good = False
+                break
+            if gm == 0.0:
+                break
+            if (gm > 0.0) == (ga > 0.0):
+                a = ym
+                ga = gm
+                if side == 1:
+                    gb *= 0.5
+                side = 1
+            else:
+                b = ym
+                gb = gm
+                if side == -1:
+                    ga *= 0.5
+                side = -1
+        if (
+            good
+            and abs(y1 - ym) < 1e-6
+            and newton(par, energy, ym, 0.0, rtol, atol, seed_rtol, res_tol, 20, row)
+        ):
+            n_found = _add_unique(found, n_found, row, 1e-7)
+    return n_found
+
+
 def search_gaits(par, energy, n_coarse, n_fine, n_sym, settle_steps, rtol, atol, seed_rtol,
                  res_tol, found, stats):  # fmt: skip
     """Find the period-1 walking gaits: fixed points of `step_map` on the VLO section.
@@ -418,66 +485,18 @@ def search_gaits(par, energy, n_coarse, n_fine, n_sym, settle_steps, rtol, atol,
     n_edge = 4
     n_scan = n_sym + n_edge
     ys = np.empty(n_scan)
-    g = np.empty(n_scan)
-    ok = np.zeros(n_scan, dtype=np.bool_)
     top = y_hi - box_y0
     for i in range(n_sym):
         ys[i] = box_y0 + top * (i + 0.5) / (n_sym + 0.5)
     for i in range(n_edge):
         ys[n_sym + i] = y_hi - top * 0.01 * 0.2**i
-    for i in range(n_scan):
-        o, y1, dy1, _, _, _, fl, _ = step_map(par, energy, ys[i], 0.0, seed_rtol, seed_rtol)
-        calls += 1
-        if o != INVALID:
-            valid += 1
-        if fl > 0.0:
-            flights += 1
-        ok[i] = o == OK
-        if ok[i]:
-            walking += 1
-        g[i] = dy1
-    for i in range(n_scan - 1):
-        if not (ok[i] and ok[i + 1]) or (g[i] > 0.0) == (g[i + 1] > 0.0):
-            continue
-        a = ys[i]
-        b = ys[i + 1]
-        ga = g[i]
-        gb = g[i + 1]
-        side = 0
-        good = True
-        ym = a
-        y1 = math.nan
-        for _ in range(60):
-            if b - a < 1e-10:
-                break
-            ym = b - gb * (b - a) / (gb - ga)
-            if not (a < ym < b):
-                ym = 0.5 * (a + b)
-            o, y1, gm, _, _, _, _, _ = step_map(par, energy, ym, 0.0, seed_rtol, seed_rtol)
-            calls += 1
-            if o != OK:
-                good = False
-                break
-            if gm == 0.0:
-                break
-            if (gm > 0.0) == (ga > 0.0):
-                a = ym
-                ga = gm
-                if side == 1:
-                    gb *= 0.5
-                side = 1
-            else:
-                b = ym
-                gb = gm
-                if side == -1:
-                    ga *= 0.5
-                side = -1
-        if (
-            good
-            and abs(y1 - ym) < 1e-6
-            and newton(par, energy, ym, 0.0, rtol, atol, seed_rtol, res_tol, 20, row)
-        ):
-            n_found = _add_unique(found, n_found, row, 1e-7)
+    counts[:] = 0.0
+    n_found = symmetric_gaits(par, energy, ys, rtol, atol, seed_rtol, res_tol, found, n_found,
+                              counts)  # fmt: skip
+    calls += int(counts[0])
+    flights += int(counts[1])
+    valid += int(counts[2])
+    walking += int(counts[3])
     # --- 3. fine grid of seeds over the box ---
     res = np.full((n_fine, n_fine), np.inf)
     f1 = np.zeros((n_fine, n_fine))
@@ -594,9 +613,11 @@ def bind(step, jit=None, suffix=""):
     coarse_b = clone(coarse_grid, step_map=step)
     newton_b = clone(newton, step_map=step)
     jacobian_b = clone(jacobian, step_map=step)
+    symmetric_b = clone(symmetric_gaits, step_map=step, newton=newton_b, _add_unique=add_unique)
     search_b = clone(
         search_gaits,
         step_map=step,
+        symmetric_gaits=symmetric_b,
         newton=newton_b,
         _near=near,
         _add_unique=add_unique,
@@ -604,7 +625,8 @@ def bind(step, jit=None, suffix=""):
         coarse_grid=coarse_b,
     )
     return types.SimpleNamespace(
-        search_gaits=search_b, newton=newton_b, jacobian=jacobian_b, coarse_grid=coarse_b
+        search_gaits=search_b, newton=newton_b, jacobian=jacobian_b, coarse_grid=coarse_b,
+        symmetric_gaits=symmetric_b,
     )
 
 
@@ -627,6 +649,7 @@ search_gaits_c = compiled.search_gaits
 newton_c = compiled.newton
 jacobian_c = compiled.jacobian
 coarse_grid_c = compiled.coarse_grid
+symmetric_gaits_c = compiled.symmetric_gaits
 vlo_height_range_c = njit(cache=True)(vlo_height_range)
 compiled_period2 = bind(vlo_two_steps, njit(cache=True), suffix="_period2")
 

@@ -51,6 +51,9 @@ MATCH = 2e-3  # scaled (m, m/s): a seed this close to a known gait, mutually nea
 BORN_MULTIPLIER = 0.15  # a gait with a real multiplier this close to +1: eigenvector seeds
 BORN_OFFSETS = (0.005, 0.02, 0.08)  # scaled distances of those seeds along the eigenvector
 LOST = 0.05  # scaled: a neighbour's gait with no gait of the cell this close is "lost"
+SYMMETRIC = 1e-8  # scaled |dy| below which a gait is symmetric (on the line dy = 0)
+#: scaled offsets in y of the scan on dy = 0 around a symmetric gait that Newton lost
+SYMMETRIC_OFFSETS = (0.002, 0.005, 0.01, 0.02)
 DEDUP = 1e-7
 
 
@@ -107,6 +110,22 @@ class _Cell:
         self.gaits.append(row.copy())
         return True
 
+    def symmetric_near(self, y: float) -> int:
+        """Symmetric gaits near y: the scan of `_gait_kernels.symmetric_gaits` on dy = 0 at
+        y and y +- SYMMETRIC_OFFSETS (within the cell's VLO heights), where a symmetric branch
+        is where 2-D Newton fails (its Jacobian nearly singular, e.g. with the VLO height
+        within a few mm of l0, or at folds): the 1-D roots of dy'(y, 0) are bracketed. Adds
+        them; returns how many were new."""
+        lo, hi = gk.vlo_height_range_c(self.par, self.energy)
+        ys = sorted({v for o in SYMMETRIC_OFFSETS for v in (y - o, y + o)} | {y})
+        ys = np.array([v for v in ys if lo < v < hi])
+        if len(ys) < 2:
+            return 0
+        found = np.zeros((gk.MAX_GAITS, gk.N_COLS))
+        n = gk.symmetric_gaits_c(self.par, self.energy, ys, gm.RTOL, gm.RTOL, gm.SEED_RTOL,
+                                 gm.RESIDUAL_TOLERANCE, found, 0, np.zeros(4))  # fmt: skip
+        return sum(self.add(found[k]) for k in range(n))
+
     def search(self) -> None:
         found = np.zeros((gk.MAX_GAITS, gk.N_COLS))
         stats = np.zeros(4)
@@ -134,14 +153,23 @@ def _propagate(src: _Cell, dst: _Cell, row: np.ndarray, known=None) -> list[int]
             continue
         if known is not None and i in known:
             continue
-        if gk.newton_c(dst.par, dst.energy, g[gk.COL_Y], g[gk.COL_DY], gm.RTOL, gm.RTOL,
-                       gm.SEED_RTOL, gm.RESIDUAL_TOLERANCE, 20, row):  # fmt: skip
+        ok = gk.newton_c(dst.par, dst.energy, g[gk.COL_Y], g[gk.COL_DY], gm.RTOL, gm.RTOL,
+                         gm.SEED_RTOL, gm.RESIDUAL_TOLERANCE, 20, row)  # fmt: skip
+        if ok:
             k = dst.index(row)
             if k < 0:
                 dst.gaits.append(row.copy())
                 origin.append(i)
             elif origin[k] < 0:
                 origin[k] = i
+        if abs(g[gk.COL_DY]) < SYMMETRIC and (
+            not ok
+            or abs(row[gk.COL_DY]) >= SYMMETRIC
+            or abs(row[gk.COL_Y] - g[gk.COL_Y]) > SYMMETRIC_OFFSETS[-1]
+        ):
+            # a symmetric gait that Newton lost (or left): its roots on dy = 0 nearby
+            n = dst.symmetric_near(g[gk.COL_Y])
+            origin += [i] * n
     return origin
 
 
@@ -256,6 +284,8 @@ def task_follow(base: dict, names, cells: list) -> list:
                 y, dy = row[gk.COL_Y], row[gk.COL_DY]
             if ok:
                 c.add(row)
+            elif abs(g[gk.COL_DY]) < SYMMETRIC:
+                c.symmetric_near(g[gk.COL_Y])
         out.append((i, j, _state(c)))
     return out
 
