@@ -206,7 +206,8 @@ def branch_text(p: WalkerParams, state, name: str, values: np.ndarray, k: int) -
 
 
 def stage_text(cpu: dict) -> str:
-    names = {"task_search": "A", "task_line": "B-D,F", "task_follow": "E", "task_finish": "G"}
+    names = {"task_search": "A", "task_line": "B-D,F", "task_follow": "E", "task_beside": "H",
+             "task_finish": "G"}
     return ", ".join(f"{names.get(k, k)} {v:.2f} s" for k, v in cpu.items())
 
 

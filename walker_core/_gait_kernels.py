@@ -361,13 +361,17 @@ def coarse_grid(par, energy, y_lo, y_hi, n_coarse, seed_rtol, counts):
     return box_y0, box_y1, box_d0, box_d1, cy, cd
 
 
-def symmetric_gaits(par, energy, ys, rtol, atol, seed_rtol, res_tol, found, n_found, counts):
+def symmetric_gaits(par, energy, ys, rtol, atol, seed_rtol, res_tol, found, n_found, counts,
+                    edge_bisections=0):  # fmt: skip
     """Symmetric gaits (dy = 0 at VLO) from a scan of dy'(y, 0) at the points `ys` (in
     increasing order, at `seed_rtol`): each sign change between two walking steps is refined by
     Illinois root finding and kept when y' = y there (period 1), then polished by Newton and
     added to the first n_found rows of `found` (fixed points closer than 1e-7 are merged).
-    Adds [calls, flight steps, valid steps, walking steps] of the scan's points (calls also
-    count the refinement's) to `counts`; returns the new number of rows."""
+    With `edge_bisections` > 0, an interval between a walking step and one that is not is
+    bisected that many times towards the edge of the walking steps, and a sign change of dy'
+    met on the way is refined the same way (a gait close to that edge). Adds [calls, flight
+    steps, valid steps, walking steps] of the scan's points (calls also count the refinement's
+    and the bisection's) to `counts`; returns the new number of rows."""
     n_scan = ys.shape[0]
     g = np.empty(n_scan)
     ok = np.zeros(n_scan, dtype=np.bool_)
@@ -383,13 +387,42 @@ def symmetric_gaits(par, energy, ys, rtol, atol, seed_rtol, res_tol, found, n_fo
         if ok[i]:
             counts[3] += 1.0
         g[i] = dy1
+    # brackets [a, b] of a sign change of dy' between two walking steps
+    br = np.empty((2 * n_scan, 4))
+    n_br = 0
     for i in range(n_scan - 1):
-        if not (ok[i] and ok[i + 1]) or (g[i] > 0.0) == (g[i + 1] > 0.0):
-            continue
-        a = ys[i]
-        b = ys[i + 1]
-        ga = g[i]
-        gb = g[i + 1]
+        if ok[i] and ok[i + 1]:
+            if (g[i] > 0.0) != (g[i + 1] > 0.0):
+                br[n_br, 0] = ys[i]
+                br[n_br, 1] = ys[i + 1]
+                br[n_br, 2] = g[i]
+                br[n_br, 3] = g[i + 1]
+                n_br += 1
+        elif ok[i] != ok[i + 1] and edge_bisections > 0:
+            good = ys[i] if ok[i] else ys[i + 1]
+            g_good = g[i] if ok[i] else g[i + 1]
+            bad = ys[i + 1] if ok[i] else ys[i]
+            for _ in range(edge_bisections):
+                mid = 0.5 * (good + bad)
+                o, _, gm, _, _, _, _, _ = step_map(par, energy, mid, 0.0, seed_rtol, seed_rtol)
+                counts[0] += 1.0
+                if o != OK:
+                    bad = mid
+                elif (gm > 0.0) != (g_good > 0.0):
+                    br[n_br, 0] = min(good, mid)
+                    br[n_br, 1] = max(good, mid)
+                    br[n_br, 2] = g_good if good < mid else gm
+                    br[n_br, 3] = gm if good < mid else g_good
+                    n_br += 1
+                    break
+                else:
+                    good = mid
+                    g_good = gm
+    for q in range(n_br):
+        a = br[q, 0]
+        b = br[q, 1]
+        ga = br[q, 2]
+        gb = br[q, 3]
         side = 0
         good = True
         ym = a

@@ -54,6 +54,9 @@ LOST = 0.05  # scaled: a neighbour's gait with no gait of the cell this close is
 SYMMETRIC = 1e-8  # scaled |dy| below which a gait is symmetric (on the line dy = 0)
 #: scaled offsets in y of the scan on dy = 0 around a symmetric gait that Newton lost
 SYMMETRIC_OFFSETS = (0.002, 0.005, 0.01, 0.02)
+#: scaled offsets in y (each side) of the scan for the symmetric gaits beside a symmetric gait
+PARTNER_OFFSETS = (0.001, 0.002, 0.005, 0.01, 0.02)
+EDGE_BISECTIONS = 8  # towards the edge of the walking steps on dy = 0, in those scans
 DEDUP = 1e-7
 
 
@@ -111,19 +114,32 @@ class _Cell:
         return True
 
     def symmetric_near(self, y: float) -> int:
-        """Symmetric gaits near y: the scan of `_gait_kernels.symmetric_gaits` on dy = 0 at
-        y and y +- SYMMETRIC_OFFSETS (within the cell's VLO heights), where a symmetric branch
-        is where 2-D Newton fails (its Jacobian nearly singular, e.g. with the VLO height
-        within a few mm of l0, or at folds): the 1-D roots of dy'(y, 0) are bracketed. Adds
-        them; returns how many were new."""
+        """Symmetric gaits near y (a neighbour's symmetric gait that 2-D Newton lost here: its
+        Jacobian is nearly singular with the VLO height within a few mm of l0, or near folds):
+        the roots of dy'(y, 0) bracketed at y and y +- SYMMETRIC_OFFSETS. Returns how many
+        were new."""
+        return self._symmetric_scan(sorted({y + s * o for o in SYMMETRIC_OFFSETS
+                                            for s in (-1.0, 1.0)} | {y}))  # fmt: skip
+
+    def symmetric_beside(self, y: float) -> int:
+        """Other symmetric gaits beside the cell's symmetric gait at y (the next roots of
+        dy'(y, 0) on either side: a branch in a small island of cells that no sweep reaches,
+        or the other gait of a fold): roots bracketed on each side of y separately, at
+        y +- PARTNER_OFFSETS. Returns how many were new."""
+        above = self._symmetric_scan([y + o for o in PARTNER_OFFSETS])
+        return above + self._symmetric_scan([y - o for o in reversed(PARTNER_OFFSETS)])
+
+    def _symmetric_scan(self, ys: list[float]) -> int:
+        """`_gait_kernels.symmetric_gaits` on dy = 0 at the increasing heights ys (those within
+        the cell's VLO heights); the gaits added, how many were new."""
         lo, hi = gk.vlo_height_range_c(self.par, self.energy)
-        ys = sorted({v for o in SYMMETRIC_OFFSETS for v in (y - o, y + o)} | {y})
-        ys = np.array([v for v in ys if lo < v < hi])
-        if len(ys) < 2:
+        inside = np.array([v for v in ys if lo < v < hi])
+        if len(inside) < 2:
             return 0
         found = np.zeros((gk.MAX_GAITS, gk.N_COLS))
-        n = gk.symmetric_gaits_c(self.par, self.energy, ys, gm.RTOL, gm.RTOL, gm.SEED_RTOL,
-                                 gm.RESIDUAL_TOLERANCE, found, 0, np.zeros(4))  # fmt: skip
+        n = gk.symmetric_gaits_c(self.par, self.energy, inside, gm.RTOL, gm.RTOL,
+                                 gm.SEED_RTOL, gm.RESIDUAL_TOLERANCE, found, 0,
+                                 np.zeros(4), EDGE_BISECTIONS)  # fmt: skip
         return sum(self.add(found[k]) for k in range(n))
 
     def search(self) -> None:
@@ -147,27 +163,29 @@ def _propagate(src: _Cell, dst: _Cell, row: np.ndarray, known=None) -> list[int]
     if not src.gaits:
         return origin
     matched = _matches(src.gaits, dst.gaits)
+    for i, k in enumerate(matched):
+        if k >= 0:
+            origin[k] = i
     for i, g in enumerate(src.gaits):
-        if matched[i] >= 0:
-            origin[matched[i]] = i
-            continue
-        if known is not None and i in known:
+        if matched[i] >= 0 or (known is not None and i in known):
             continue
         ok = gk.newton_c(dst.par, dst.energy, g[gk.COL_Y], g[gk.COL_DY], gm.RTOL, gm.RTOL,
                          gm.SEED_RTOL, gm.RESIDUAL_TOLERANCE, 20, row)  # fmt: skip
-        if ok:
-            k = dst.index(row)
-            if k < 0:
-                dst.gaits.append(row.copy())
-                origin.append(i)
-            elif origin[k] < 0:
-                origin[k] = i
+        k = dst.index(row) if ok else -1
+        other = k >= 0 and origin[k] >= 0 and origin[k] != i  # another gait's continuation
+        if ok and k < 0:
+            dst.gaits.append(row.copy())
+            origin.append(i)
+        elif ok and origin[k] < 0:
+            origin[k] = i
         if abs(g[gk.COL_DY]) < SYMMETRIC and (
             not ok
+            or other
             or abs(row[gk.COL_DY]) >= SYMMETRIC
             or abs(row[gk.COL_Y] - g[gk.COL_Y]) > SYMMETRIC_OFFSETS[-1]
         ):
-            # a symmetric gait that Newton lost (or left): its roots on dy = 0 nearby
+            # a symmetric gait that Newton lost, or led to another gait: its own continuation
+            # among the roots on dy = 0 nearby
             n = dst.symmetric_near(g[gk.COL_Y])
             origin += [i] * n
     return origin
@@ -282,10 +300,9 @@ def task_follow(base: dict, names, cells: list) -> list:
                     ok = False
                     break
                 y, dy = row[gk.COL_Y], row[gk.COL_DY]
-            if ok:
-                c.add(row)
-            elif abs(g[gk.COL_DY]) < SYMMETRIC:
-                c.symmetric_near(g[gk.COL_Y])
+            new = ok and c.add(row)
+            if not new and abs(g[gk.COL_DY]) < SYMMETRIC:
+                c.symmetric_near(g[gk.COL_Y])  # lost, or followed to a gait the cell has
         out.append((i, j, _state(c)))
     return out
 
@@ -304,6 +321,29 @@ def _lost(src: np.ndarray, dst: np.ndarray) -> list[int]:
         if d[a, k] > LOST or any(nearest[b] == k and d[b, k] < d[a, k] for b in range(len(src))):
             out.append(a)
     return out
+
+
+def task_beside(base: dict, names, cells: list) -> list:
+    """[(i, j, state)] for cells [(i, j, x, y, state)]: the symmetric gaits beside each
+    symmetric gait of the cell (`_Cell.symmetric_beside`) added."""
+    out = []
+    for i, j, xv, yv, state in cells:
+        c = _cell(base, names, xv, yv, state)
+        for g in [g for g in c.gaits if abs(g[gk.COL_DY]) < SYMMETRIC]:
+            c.symmetric_beside(g[gk.COL_Y])
+        out.append((i, j, _state(c)))
+    return out
+
+
+def symmetric_counts_differ(state: list[list[CellState]]) -> list[tuple[int, int]]:
+    """Cells whose number of symmetric gaits differs from a neighbour's (a symmetric branch
+    ends, folds or appears between them)."""
+    ny, nx = len(state), len(state[0])
+    n = [[int(np.sum(np.abs(state[i][j][0][:, gk.COL_DY]) < SYMMETRIC)) for j in range(nx)]
+         for i in range(ny)]  # fmt: skip
+    return [(i, j) for i in range(ny) for j in range(nx)
+            if any(0 <= i + di < ny and 0 <= j + dj < nx and n[i + di][j + dj] != n[i][j]
+                   for di, dj in ((1, 0), (-1, 0), (0, 1), (0, -1)))]  # fmt: skip
 
 
 def task_finish(base: dict, names, cells: list) -> list:
@@ -467,6 +507,10 @@ def walking_gaits_on_grid(
     # F: the new gaits followed along their columns and rows
     columns(sorted({j for _, j in changed}))
     rows(sorted({i for i, _ in changed}))
+    # H: where the number of symmetric gaits changes between neighbours, the symmetric gaits
+    # beside each symmetric gait (islands of a branch between lattice cells, folds)
+    store(run(task_beside, [(base, names, c) for c in chunked(
+        [cell_args(i, j) for i, j in symmetric_counts_differ(state)])]))  # fmt: skip
     finished = run(task_finish, [(base, names, c) for c in chunked(
         [cell_args(i, j) for i in range(ny) for j in range(nx)])])  # fmt: skip
     out_rows: list[list[list[gm.GaitRow]]] = [[[] for _ in range(nx)] for _ in range(ny)]
