@@ -208,3 +208,15 @@ def test_bad_pushes_in_simulate_are_refused_naming_the_field(pushes, words):
 def test_max_pushes_are_accepted():
     traj = simulate(PARAMS, 2.0, 0.01, pushes=[Push(0.05 * i, dx=0.001) for i in range(20)])
     assert len(traj.pushes) == MAX_PUSHES and all(p.applied for p in traj.pushes)
+
+
+def test_samples_after_a_push_are_at_their_grid_times():
+    # the same pushed run sampled at 5 ms and at 1 ms: every 5th fine sample is a coarse one
+    pushes = [Push(2.0, dx=0.04), Push(5.0, dy=0.03)]
+    coarse = simulate(PARAMS, 8.0, 0.005, pushes=pushes)
+    fine = simulate(PARAMS, 8.0, 0.001, pushes=pushes)
+    assert [p.t for p in coarse.pushes] == pytest.approx([p.t for p in fine.pushes], abs=1e-10)
+    assert len(coarse.t) == len(fine.t[::5]) == 1601
+    for name in ("x", "y", "dx", "dy"):
+        np.testing.assert_allclose(getattr(coarse, name), getattr(fine, name)[::5], atol=1e-8,
+                                   rtol=0, err_msg=name)  # fmt: skip

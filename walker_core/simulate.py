@@ -340,11 +340,7 @@ def _assemble(params, start, duration, sample_dt, raw, ground=FLAT, pushes=()) -
         mean_step_length=float(np.diff(td_foot).mean()) if len(td_t) > 1 else math.nan,
         double_support_fraction=float(pt[2] / total_time),
         flight_fraction=float(pt[0] / total_time),
-        energy_drift=(
-            _energy_drift(total, raw["references"])
-            if pushes
-            else float(max(total.max() - total[0], total[0] - total.min()))
-        ),
+        energy_drift=_energy_drift(total, raw.get("references", [])),
         peak_vertical_force_leg_1=float(legs[0].force_y.max() / bw),
         peak_vertical_force_leg_2=float(legs[1].force_y.max() / bw),
         end_time=t_end,
