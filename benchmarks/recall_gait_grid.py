@@ -14,7 +14,8 @@ force of the tests (`tests/brute_force_gaits.py`), and the map's CPU time in one
    at the same cells. Brute-force results are cached (`--cache`): they depend only on the cell.
 2. `--time R`: the CPU time (`time.process_time`, one process, no pool) of the 100 x 100 map of
    `bench_gaits.py` (60-80 deg x 5-30 kN/m, linspace, 816 J), R times, split by stage task
-   (A search, B-D/F line sweeps, E following lost gaits, G multipliers and seeds), with the load
+   (A search, B-D/F line sweeps, E following lost gaits, G symmetric gaits beside symmetric
+   gaits, H multipliers and seeds), with the load
    average (other processes share the cores: CPU time is less sensitive to that than wall time,
    but not immune).
 
@@ -206,8 +207,13 @@ def branch_text(p: WalkerParams, state, name: str, values: np.ndarray, k: int) -
 
 
 def stage_text(cpu: dict) -> str:
-    names = {"task_search": "A", "task_line": "B-D,F", "task_follow": "E", "task_beside": "H",
-             "task_finish": "G"}
+    names = {
+        "task_search": "A",
+        "task_line": "B-D,F",
+        "task_follow": "E",
+        "task_beside": "G",
+        "task_finish": "H",
+    }
     return ", ".join(f"{names.get(k, k)} {v:.2f} s" for k, v in cpu.items())
 
 
@@ -234,8 +240,12 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=100, help="grid size (n x n)")
     ap.add_argument("--cells", type=int, default=300, help="random cells checked (0: none)")
     ap.add_argument("--seed", type=int, default=11)
-    ap.add_argument("--axes", choices=("linspace", "random"), default="linspace",
-                    help="evenly spaced (as bench_gaits.py) or sorted uniform random values")
+    ap.add_argument(
+        "--axes",
+        choices=("linspace", "random"),
+        default="linspace",
+        help="evenly spaced (as bench_gaits.py) or sorted uniform random values",
+    )
     ap.add_argument("--energy", type=float, default=816.0)
     ap.add_argument("--brute-n", type=int, default=40)
     ap.add_argument("--brute-line", type=int, default=200)

@@ -45,11 +45,10 @@ def test_every_gait_of_the_grid_is_a_fixed_point_to_1e_10(random_grid):
     assert n > 100
 
 
-def test_recall_against_brute_force_at_random_cells(random_grid):
-    rng, energy, xs, ys, grid = random_grid
+def _recall(grid, energy, xs, ys, cells) -> tuple[int, int, int, int]:
+    """(found, total, stable found, stable) of the brute-force gaits at the cells [(i, j)]."""
     total = found = stable = stable_found = 0
-    for _ in range(40):
-        i, j = int(rng.integers(len(ys))), int(rng.integers(len(xs)))
+    for i, j in cells:
         p = WalkerParams(touchdown_angle=xs[j], stiffness=ys[i], energy=energy)
         mine = grid.rows[i][j]
         for y, dy, radius in brute_force_gaits(p, n=30, n_line=120):
@@ -59,9 +58,32 @@ def test_recall_against_brute_force_at_random_cells(random_grid):
             if radius < 1.0:
                 stable += 1
                 stable_found += hit
+    return found, total, stable_found, stable
+
+
+def test_recall_against_brute_force_at_random_cells(random_grid):
+    rng, energy, xs, ys, grid = random_grid
+    cells = [(int(rng.integers(len(ys))), int(rng.integers(len(xs)))) for _ in range(40)]
+    found, total, stable_found, stable = _recall(grid, energy, xs, ys, cells)
     assert total > 10 and stable > 0
-    assert stable_found == stable  # every stable gait
-    assert found >= 0.95 * total  # measured recall: see README ("Stability maps")
+    assert stable_found == stable, (stable_found, stable)  # every stable gait
+    assert found >= 0.97 * total, (found, total)  # measured recall: see README ("Stability maps")
+
+
+def test_recall_where_symmetric_branches_graze_l0():
+    """Every cell of an evenly spaced grid (the map follows branches: full search on every 5th
+    cell) at low stiffness, where symmetric gaits have VLO heights within a few mm of l0 and
+    2-D Newton from a neighbour's gait fails: measured 440 of 441 gaits, 164 of 164 stable
+    (95.7 % and 162 of 164 stable without the scans on dy = 0 of `gait_grid`)."""
+    xs = np.linspace(60.0, 64.0, 21)
+    ys = np.linspace(5_000.0, 7_000.0, 9)
+    grid = gg.walking_gaits_on_grid(_base(816.0), NAMES, xs, ys, gg.serial_runner)
+    assert grid.searched_cells < 0.2 * len(xs) * len(ys)
+    cells = [(i, j) for i in range(len(ys)) for j in range(len(xs))]
+    found, total, stable_found, stable = _recall(grid, 816.0, xs, ys, cells)
+    assert total > 300 and stable > 100
+    assert stable_found == stable, (stable_found, stable)
+    assert found >= 0.99 * total, (found, total)
 
 
 def _pool_runner(pool):

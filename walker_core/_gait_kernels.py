@@ -658,7 +658,10 @@ def bind(step, jit=None, suffix=""):
         coarse_grid=coarse_b,
     )
     return types.SimpleNamespace(
-        search_gaits=search_b, newton=newton_b, jacobian=jacobian_b, coarse_grid=coarse_b,
+        search_gaits=search_b,
+        newton=newton_b,
+        jacobian=jacobian_b,
+        coarse_grid=coarse_b,
         symmetric_gaits=symmetric_b,
     )
 

@@ -18,12 +18,19 @@ E. at folds and branch ends between neighbours (a neighbour's gait that no gait 
    continues: none within LOST, or two of the neighbour's gaits nearest to the same one), the
    lost gait is followed across by Newton at SUBSTEPS intermediate parameter values;
 F. stages C and D again on the columns and rows where E found gaits;
-G. every gait's multipliers (as `find_gaits`), and Newton from 0.005, 0.02 and 0.08 along the
+G. where the number of symmetric gaits changes between neighbours (a symmetric branch ends,
+   folds, or lives in an island of cells between the lattice's), the roots of dy'(y, 0) on
+   either side of each symmetric gait (`_Cell.symmetric_beside`);
+H. every gait's multipliers (as `find_gaits`), and Newton from 0.005, 0.02 and 0.08 along the
    eigenvector of a real multiplier within BORN_MULTIPLIER of +1 (a fold or branch point is
    near, where an asymmetric branch may leave a symmetric one).
 A seed is skipped (not Newton'd) when it is the mutual nearest neighbour, within `MATCH`, of a
-gait the cell already has (the same branch). Fixed points closer than 1e-7 are merged; every
-gait is a Newton fixed point with |P(s) - s| < 1e-11 (scaled units, as the search).
+gait the cell already has (the same branch). In B-F, a symmetric gait (dy = 0) that Newton
+loses in the next cell, or leads to another gait's continuation there, is looked for on the
+line dy = 0 (`_Cell.symmetric_near`: the 1-D roots of dy'(y, 0) bracketed near its height):
+2-D Newton fails where the map is nearly singular (VLO heights within a few mm of l0, folds).
+Fixed points closer than 1e-7 are merged; every gait is a Newton fixed point with
+|P(s) - s| < 1e-11 (scaled units, as the search).
 
 Statistics for the `running` classification: the full search's where it ran; in cells with no
 gait, the search's 9 x 9 coarse grid visited centre-out up to the first walking step
@@ -56,7 +63,7 @@ SYMMETRIC = 1e-8  # scaled |dy| below which a gait is symmetric (on the line dy 
 SYMMETRIC_OFFSETS = (0.002, 0.005, 0.01, 0.02)
 #: scaled offsets in y (each side) of the scan for the symmetric gaits beside a symmetric gait
 PARTNER_OFFSETS = (0.001, 0.002, 0.005, 0.01, 0.02)
-EDGE_BISECTIONS = 8  # towards the edge of the walking steps on dy = 0, in those scans
+EDGE_BISECTIONS = 8  # towards the edge of the walking steps on dy = 0, in the scans beside
 DEDUP = 1e-7
 
 
@@ -119,17 +126,18 @@ class _Cell:
         the roots of dy'(y, 0) bracketed at y and y +- SYMMETRIC_OFFSETS. Returns how many
         were new."""
         return self._symmetric_scan(sorted({y + s * o for o in SYMMETRIC_OFFSETS
-                                            for s in (-1.0, 1.0)} | {y}))  # fmt: skip
+                                            for s in (-1.0, 1.0)} | {y}), 0)  # fmt: skip
 
     def symmetric_beside(self, y: float) -> int:
         """Other symmetric gaits beside the cell's symmetric gait at y (the next roots of
         dy'(y, 0) on either side: a branch in a small island of cells that no sweep reaches,
         or the other gait of a fold): roots bracketed on each side of y separately, at
         y +- PARTNER_OFFSETS. Returns how many were new."""
-        above = self._symmetric_scan([y + o for o in PARTNER_OFFSETS])
-        return above + self._symmetric_scan([y - o for o in reversed(PARTNER_OFFSETS)])
+        above = self._symmetric_scan([y + o for o in PARTNER_OFFSETS], EDGE_BISECTIONS)
+        below = [y - o for o in reversed(PARTNER_OFFSETS)]
+        return above + self._symmetric_scan(below, EDGE_BISECTIONS)
 
-    def _symmetric_scan(self, ys: list[float]) -> int:
+    def _symmetric_scan(self, ys: list[float], edge_bisections: int) -> int:
         """`_gait_kernels.symmetric_gaits` on dy = 0 at the increasing heights ys (those within
         the cell's VLO heights); the gaits added, how many were new."""
         lo, hi = gk.vlo_height_range_c(self.par, self.energy)
@@ -139,7 +147,7 @@ class _Cell:
         found = np.zeros((gk.MAX_GAITS, gk.N_COLS))
         n = gk.symmetric_gaits_c(self.par, self.energy, inside, gm.RTOL, gm.RTOL,
                                  gm.SEED_RTOL, gm.RESIDUAL_TOLERANCE, found, 0,
-                                 np.zeros(4), EDGE_BISECTIONS)  # fmt: skip
+                                 np.zeros(4), edge_bisections)  # fmt: skip
         return sum(self.add(found[k]) for k in range(n))
 
     def search(self) -> None:
@@ -507,7 +515,7 @@ def walking_gaits_on_grid(
     # F: the new gaits followed along their columns and rows
     columns(sorted({j for _, j in changed}))
     rows(sorted({i for i, _ in changed}))
-    # H: where the number of symmetric gaits changes between neighbours, the symmetric gaits
+    # G: where the number of symmetric gaits changes between neighbours, the symmetric gaits
     # beside each symmetric gait (islands of a branch between lattice cells, folds)
     store(run(task_beside, [(base, names, c) for c in chunked(
         [cell_args(i, j) for i, j in symmetric_counts_differ(state)])]))  # fmt: skip

@@ -308,7 +308,7 @@ def _grid(
 # ----- driving the executor --------------------------------------------------------------------
 
 
-N_STAGES = 8  # task batches of `gait_grid.walking_gaits_on_grid` (for the progress fraction)
+N_STAGES = 9  # task batches of `gait_grid.walking_gaits_on_grid` (for the progress fraction)
 WALKING_SHARE = 0.85  # of the progress bar when both kinds are searched (walking costs most)
 
 
