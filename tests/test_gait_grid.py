@@ -113,3 +113,23 @@ def test_a_coarse_grid_is_searched_in_every_cell():
     xs = np.array([64.0, 68.0, 72.0])
     assert gg.lattice_step(_base(816.0), "touchdown_angle", xs) == 1
     assert gg.lattice_step(_base(816.0), "touchdown_angle", np.linspace(60, 80, 101)) == 5
+
+
+def test_symmetric_gait_beside_another_next_to_the_running_edge():
+    """Stage G's scan on dy = 0 beside a symmetric gait finds the next symmetric gait 12 mm
+    lower, whose bracket ends in a running step (79.18 deg, 27.45 kN/m, 816 J: cell (44, 47) of
+    the 50 x 50 map, missed before the scan bisected towards the edge of the walking steps)."""
+    p = WalkerParams(touchdown_angle=79.18367346938776, stiffness=27448.979591836734,
+                     energy=816.0)  # fmt: skip
+    ref = [(y, dy) for y, dy, _ in brute_force_gaits(p, n=30, n_line=120) if abs(dy) < 1e-8]
+    assert len(ref) == 2
+    cell = gg._Cell(p)
+    assert cell.length == 1.0 and cell.time == 1.0  # the scaled walker is this one
+    high = max(ref)
+    assert cell.symmetric_near(high[0]) == 1  # the higher gait, from its own height
+    assert cell.symmetric_beside(cell.gaits[0][0]) == 1
+    low = min(ref)
+    g = cell.gaits[1]
+    assert math.hypot(g[0] - low[0], g[1] - low[1]) < 1e-6
+    r = return_map(p, g[0], g[1])
+    assert r.ok and math.hypot(r.y - g[0], r.dy - g[1]) < 1e-10

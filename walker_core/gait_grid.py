@@ -20,7 +20,9 @@ E. at folds and branch ends between neighbours (a neighbour's gait that no gait 
 F. stages C and D again on the columns and rows where E found gaits;
 G. where the number of symmetric gaits changes between neighbours (a symmetric branch ends,
    folds, or lives in an island of cells between the lattice's), the roots of dy'(y, 0) on
-   either side of each symmetric gait (`_Cell.symmetric_beside`);
+   either side of each symmetric gait (`_Cell.symmetric_beside`) and near each neighbour's
+   symmetric gait that the cell lacks (`_Cell.symmetric_near`), bisecting towards the edge of
+   the walking steps (EDGE_BISECTIONS);
 H. every gait's multipliers (as `find_gaits`), and Newton from 0.005, 0.02 and 0.08 along the
    eigenvector of a real multiplier within BORN_MULTIPLIER of +1 (a fold or branch point is
    near, where an asymmetric branch may leave a symmetric one).
@@ -120,13 +122,14 @@ class _Cell:
         self.gaits.append(row.copy())
         return True
 
-    def symmetric_near(self, y: float) -> int:
+    def symmetric_near(self, y: float, edge_bisections: int = 0) -> int:
         """Symmetric gaits near y (a neighbour's symmetric gait that 2-D Newton lost here: its
         Jacobian is nearly singular with the VLO height within a few mm of l0, or near folds):
         the roots of dy'(y, 0) bracketed at y and y +- SYMMETRIC_OFFSETS. Returns how many
         were new."""
         return self._symmetric_scan(sorted({y + s * o for o in SYMMETRIC_OFFSETS
-                                            for s in (-1.0, 1.0)} | {y}), 0)  # fmt: skip
+                                            for s in (-1.0, 1.0)} | {y}),
+                                    edge_bisections)  # fmt: skip
 
     def symmetric_beside(self, y: float) -> int:
         """Other symmetric gaits beside the cell's symmetric gait at y (the next roots of
@@ -332,15 +335,38 @@ def _lost(src: np.ndarray, dst: np.ndarray) -> list[int]:
 
 
 def task_beside(base: dict, names, cells: list) -> list:
-    """[(i, j, state)] for cells [(i, j, x, y, state)]: the symmetric gaits beside each
-    symmetric gait of the cell (`_Cell.symmetric_beside`) added."""
+    """[(i, j, state)] for cells [(i, j, x, y, state, heights)]: the symmetric gaits beside
+    each symmetric gait of the cell (`_Cell.symmetric_beside`) and near the heights of the
+    neighbours' symmetric gaits that the cell lacks (`_Cell.symmetric_near`, with the edge
+    bisection: a branch that ends at the edge of the walking steps) added."""
     out = []
-    for i, j, xv, yv, state in cells:
+    for i, j, xv, yv, state, heights in cells:
         c = _cell(base, names, xv, yv, state)
         for g in [g for g in c.gaits if abs(g[gk.COL_DY]) < SYMMETRIC]:
             c.symmetric_beside(g[gk.COL_Y])
+        for y in heights:
+            c.symmetric_near(y, EDGE_BISECTIONS)
         out.append((i, j, _state(c)))
     return out
+
+
+def _symmetric_heights(gaits: np.ndarray) -> list[float]:
+    return [float(g[gk.COL_Y]) for g in gaits if abs(g[gk.COL_DY]) < SYMMETRIC]
+
+
+def lacking_heights(state: list[list[CellState]], i: int, j: int) -> list[float]:
+    """Heights of the symmetric gaits of the neighbours of cell (i, j) that no symmetric gait
+    of the cell is within SYMMETRIC_OFFSETS[-1] of (sorted, duplicates within MATCH merged)."""
+    mine = _symmetric_heights(state[i][j][0])
+    out: list[float] = []
+    for di, dj in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+        ii, jj = i + di, j + dj
+        if 0 <= ii < len(state) and 0 <= jj < len(state[0]):
+            for y in _symmetric_heights(state[ii][jj][0]):
+                if all(abs(y - m) > SYMMETRIC_OFFSETS[-1] for m in mine):
+                    out.append(y)
+    out.sort()
+    return [y for k, y in enumerate(out) if k == 0 or y - out[k - 1] > MATCH]
 
 
 def symmetric_counts_differ(state: list[list[CellState]]) -> list[tuple[int, int]]:
@@ -518,7 +544,8 @@ def walking_gaits_on_grid(
     # G: where the number of symmetric gaits changes between neighbours, the symmetric gaits
     # beside each symmetric gait (islands of a branch between lattice cells, folds)
     store(run(task_beside, [(base, names, c) for c in chunked(
-        [cell_args(i, j) for i, j in symmetric_counts_differ(state)])]))  # fmt: skip
+        [cell_args(i, j) + (lacking_heights(state, i, j),)
+         for i, j in symmetric_counts_differ(state)])]))  # fmt: skip
     finished = run(task_finish, [(base, names, c) for c in chunked(
         [cell_args(i, j) for i in range(ny) for j in range(nx)])])  # fmt: skip
     out_rows: list[list[list[gm.GaitRow]]] = [[[] for _ in range(nx)] for _ in range(ny)]
