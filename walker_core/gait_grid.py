@@ -18,12 +18,21 @@ E. at folds and branch ends between neighbours (a neighbour's gait that no gait 
    continues: none within LOST, or two of the neighbour's gaits nearest to the same one), the
    lost gait is followed across by Newton at SUBSTEPS intermediate parameter values;
 F. stages C and D again on the columns and rows where E found gaits;
-G. every gait's multipliers (as `find_gaits`), and Newton from 0.005, 0.02 and 0.08 along the
+G. where the number of symmetric gaits changes between neighbours (a symmetric branch ends,
+   folds, or lives in an island of cells between the lattice's), the roots of dy'(y, 0) on
+   either side of each symmetric gait (`_Cell.symmetric_beside`) and near each neighbour's
+   symmetric gait that the cell lacks (`_Cell.symmetric_near`), bisecting towards the edge of
+   the walking steps (EDGE_BISECTIONS);
+H. every gait's multipliers (as `find_gaits`), and Newton from 0.005, 0.02 and 0.08 along the
    eigenvector of a real multiplier within BORN_MULTIPLIER of +1 (a fold or branch point is
    near, where an asymmetric branch may leave a symmetric one).
 A seed is skipped (not Newton'd) when it is the mutual nearest neighbour, within `MATCH`, of a
-gait the cell already has (the same branch). Fixed points closer than 1e-7 are merged; every
-gait is a Newton fixed point with |P(s) - s| < 1e-11 (scaled units, as the search).
+gait the cell already has (the same branch). In B-F, a symmetric gait (dy = 0) that Newton
+loses in the next cell, or leads to another gait's continuation there, is looked for on the
+line dy = 0 (`_Cell.symmetric_near`: the 1-D roots of dy'(y, 0) bracketed near its height):
+2-D Newton fails where the map is nearly singular (VLO heights within a few mm of l0, folds).
+Fixed points closer than 1e-7 are merged; every gait is a Newton fixed point with
+|P(s) - s| < 1e-11 (scaled units, as the search).
 
 Statistics for the `running` classification: the full search's where it ran; in cells with no
 gait, the search's 9 x 9 coarse grid visited centre-out up to the first walking step
@@ -56,7 +65,7 @@ SYMMETRIC = 1e-8  # scaled |dy| below which a gait is symmetric (on the line dy 
 SYMMETRIC_OFFSETS = (0.002, 0.005, 0.01, 0.02)
 #: scaled offsets in y (each side) of the scan for the symmetric gaits beside a symmetric gait
 PARTNER_OFFSETS = (0.001, 0.002, 0.005, 0.01, 0.02)
-EDGE_BISECTIONS = 8  # towards the edge of the walking steps on dy = 0, in those scans
+EDGE_BISECTIONS = 8  # towards the edge of the walking steps on dy = 0, in the scans beside
 DEDUP = 1e-7
 
 
@@ -113,23 +122,25 @@ class _Cell:
         self.gaits.append(row.copy())
         return True
 
-    def symmetric_near(self, y: float) -> int:
+    def symmetric_near(self, y: float, edge_bisections: int = 0) -> int:
         """Symmetric gaits near y (a neighbour's symmetric gait that 2-D Newton lost here: its
         Jacobian is nearly singular with the VLO height within a few mm of l0, or near folds):
         the roots of dy'(y, 0) bracketed at y and y +- SYMMETRIC_OFFSETS. Returns how many
         were new."""
         return self._symmetric_scan(sorted({y + s * o for o in SYMMETRIC_OFFSETS
-                                            for s in (-1.0, 1.0)} | {y}))  # fmt: skip
+                                            for s in (-1.0, 1.0)} | {y}),
+                                    edge_bisections)  # fmt: skip
 
     def symmetric_beside(self, y: float) -> int:
         """Other symmetric gaits beside the cell's symmetric gait at y (the next roots of
         dy'(y, 0) on either side: a branch in a small island of cells that no sweep reaches,
         or the other gait of a fold): roots bracketed on each side of y separately, at
         y +- PARTNER_OFFSETS. Returns how many were new."""
-        above = self._symmetric_scan([y + o for o in PARTNER_OFFSETS])
-        return above + self._symmetric_scan([y - o for o in reversed(PARTNER_OFFSETS)])
+        above = self._symmetric_scan([y + o for o in PARTNER_OFFSETS], EDGE_BISECTIONS)
+        below = [y - o for o in reversed(PARTNER_OFFSETS)]
+        return above + self._symmetric_scan(below, EDGE_BISECTIONS)
 
-    def _symmetric_scan(self, ys: list[float]) -> int:
+    def _symmetric_scan(self, ys: list[float], edge_bisections: int) -> int:
         """`_gait_kernels.symmetric_gaits` on dy = 0 at the increasing heights ys (those within
         the cell's VLO heights); the gaits added, how many were new."""
         lo, hi = gk.vlo_height_range_c(self.par, self.energy)
@@ -139,7 +150,7 @@ class _Cell:
         found = np.zeros((gk.MAX_GAITS, gk.N_COLS))
         n = gk.symmetric_gaits_c(self.par, self.energy, inside, gm.RTOL, gm.RTOL,
                                  gm.SEED_RTOL, gm.RESIDUAL_TOLERANCE, found, 0,
-                                 np.zeros(4), EDGE_BISECTIONS)  # fmt: skip
+                                 np.zeros(4), edge_bisections)  # fmt: skip
         return sum(self.add(found[k]) for k in range(n))
 
     def search(self) -> None:
@@ -324,15 +335,38 @@ def _lost(src: np.ndarray, dst: np.ndarray) -> list[int]:
 
 
 def task_beside(base: dict, names, cells: list) -> list:
-    """[(i, j, state)] for cells [(i, j, x, y, state)]: the symmetric gaits beside each
-    symmetric gait of the cell (`_Cell.symmetric_beside`) added."""
+    """[(i, j, state)] for cells [(i, j, x, y, state, heights)]: the symmetric gaits beside
+    each symmetric gait of the cell (`_Cell.symmetric_beside`) and near the heights of the
+    neighbours' symmetric gaits that the cell lacks (`_Cell.symmetric_near`, with the edge
+    bisection: a branch that ends at the edge of the walking steps) added."""
     out = []
-    for i, j, xv, yv, state in cells:
+    for i, j, xv, yv, state, heights in cells:
         c = _cell(base, names, xv, yv, state)
         for g in [g for g in c.gaits if abs(g[gk.COL_DY]) < SYMMETRIC]:
             c.symmetric_beside(g[gk.COL_Y])
+        for y in heights:
+            c.symmetric_near(y, EDGE_BISECTIONS)
         out.append((i, j, _state(c)))
     return out
+
+
+def _symmetric_heights(gaits: np.ndarray) -> list[float]:
+    return [float(g[gk.COL_Y]) for g in gaits if abs(g[gk.COL_DY]) < SYMMETRIC]
+
+
+def lacking_heights(state: list[list[CellState]], i: int, j: int) -> list[float]:
+    """Heights of the symmetric gaits of the neighbours of cell (i, j) that no symmetric gait
+    of the cell is within SYMMETRIC_OFFSETS[-1] of (sorted, duplicates within MATCH merged)."""
+    mine = _symmetric_heights(state[i][j][0])
+    out: list[float] = []
+    for di, dj in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+        ii, jj = i + di, j + dj
+        if 0 <= ii < len(state) and 0 <= jj < len(state[0]):
+            for y in _symmetric_heights(state[ii][jj][0]):
+                if all(abs(y - m) > SYMMETRIC_OFFSETS[-1] for m in mine):
+                    out.append(y)
+    out.sort()
+    return [y for k, y in enumerate(out) if k == 0 or y - out[k - 1] > MATCH]
 
 
 def symmetric_counts_differ(state: list[list[CellState]]) -> list[tuple[int, int]]:
@@ -507,10 +541,11 @@ def walking_gaits_on_grid(
     # F: the new gaits followed along their columns and rows
     columns(sorted({j for _, j in changed}))
     rows(sorted({i for i, _ in changed}))
-    # H: where the number of symmetric gaits changes between neighbours, the symmetric gaits
+    # G: where the number of symmetric gaits changes between neighbours, the symmetric gaits
     # beside each symmetric gait (islands of a branch between lattice cells, folds)
     store(run(task_beside, [(base, names, c) for c in chunked(
-        [cell_args(i, j) for i, j in symmetric_counts_differ(state)])]))  # fmt: skip
+        [cell_args(i, j) + (lacking_heights(state, i, j),)
+         for i, j in symmetric_counts_differ(state)])]))  # fmt: skip
     finished = run(task_finish, [(base, names, c) for c in chunked(
         [cell_args(i, j) for i in range(ny) for j in range(nx)])])  # fmt: skip
     out_rows: list[list[list[gm.GaitRow]]] = [[[] for _ in range(nx)] for _ in range(ny)]
