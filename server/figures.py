@@ -4,6 +4,7 @@ Stable interface (the dashboard and the report generator both use it)::
 
     build_figures(traj, gaits=None, convergence=None, max_points=None) -> dict[str, dict]
     stability_map_figure(stability_map, marker=None) -> dict
+    branch_diagram_figure(branches, quantity="y", marker=None, *, parameter=None, span=None)
 
 `build_figures` returns one figure per key, each a plain dict `{"data": [...], "layout": {...}}`
 that `plotly.graph_objects.Figure(fig)`, `plotly.io.to_json` and plotly.js all accept. Array

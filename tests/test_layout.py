@@ -29,7 +29,9 @@ ALLOWED: dict[str, set[str]] = {
 #: what the dashboard may use of the API, never its routes: the request models and JSON encoding,
 #: the server-wide limits, byte accounting (cache.held_bytes), bounded streaming (flow) and
 #: security headers, the same simulate call as POST /api/simulate (one place maps a request to
-#: walker_core), and the app's runtime (to draw the figure of a finished map job by its id)
+#: walker_core), the same branches call and cache entry as POST /api/branches (`cached_branches`,
+#: for the gait-branches figure), and the app's runtime (to draw the figure of a finished map job
+#: by its id)
 DASHBOARD_USES_OF_API = {
     "server.api.schemas",
     "server.api.encoding",
@@ -38,6 +40,7 @@ DASHBOARD_USES_OF_API = {
     "server.api.flow",
     "server.api.security",
     "server.api.simulate",
+    "server.api.branches",
     "server.api.runtime",
 }
 

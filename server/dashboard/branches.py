@@ -19,9 +19,8 @@ from .. import figures
 from ..api import limits as L
 from ..api.branches import cached_branches
 from ..api.encoding import dumps
-from ..api.errors import VALIDATION_ERRORS
 from ..api.runtime import Runtime, runtime
-from ..api.schemas import BranchesRequest
+from ..api.schemas import BranchesRequest, ErrorResponse
 
 Marker = Annotated[
     float | None,
@@ -84,7 +83,7 @@ def mount(app: FastAPI) -> None:
         "/api/figures/branches",
         tags=["dashboard"],
         summary="Bifurcation diagram of the gait branches along one parameter (Plotly JSON)",
-        responses=VALIDATION_ERRORS,
+        responses={422: {"model": ErrorResponse, "description": "A bad body or query field."}},
     )
     async def branches_figure_route(
         req: BranchesRequest, request: Request, marker: Marker = None, quantity: Quantity = "y"
