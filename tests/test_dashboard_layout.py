@@ -145,6 +145,7 @@ def test_one_screen_without_scrolling(browser, base_url, width, height):
 def test_walker_fills_a_third_of_its_view_and_stays_framed(browser, base_url):
     context, page, _ = _open(browser, base_url, 1440, 900)
     try:
+        t_start = page.evaluate("walkerDashboard.t")
         for _ in range(2):
             time.sleep(1.5)  # the walker moves about 1.6 m between the two shots
             # on a loaded machine a software-rendered frame can lag: a shot may be retried for
@@ -157,7 +158,9 @@ def test_walker_fills_a_third_of_its_view_and_stays_framed(browser, base_url):
             assert extent >= 1 / 3, f"the walker spans {extent:.0%} of the view's height"
             assert 0.15 < centre < 0.85, f"the walker is off centre ({centre:.0%})"
             assert filled > 0.003
-        assert page.evaluate("walkerDashboard.t") > 1.0
+        # still playing (the 10 s run loops, so the time may have wrapped past its start)
+        assert page.evaluate("walkerDashboard.playing")
+        assert page.evaluate("walkerDashboard.t") != t_start
     finally:
         context.close()
 
