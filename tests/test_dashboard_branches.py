@@ -8,10 +8,8 @@ from __future__ import annotations
 
 import httpx
 import pytest
-from asgi_lifespan import LifespanManager
 
 from server.api.runtime import runtime
-from server.app import create_app
 
 pytestmark = pytest.mark.anyio
 
@@ -19,25 +17,6 @@ K20 = {"touchdown_angle": 77.0, "stiffness": 20000.0, "energy": 816.0}
 BODY = {**K20, "parameter": "touchdown_angle", "low": 75.0, "high": 79.0}
 FOLDS = (76.065663, 77.219191)  # deg, the stable interval's ends (tests/test_branches_server.py)
 ROUTE = "/api/figures/branches"
-
-
-@pytest.fixture(scope="module")
-def anyio_backend():
-    return "asyncio"
-
-
-@pytest.fixture(scope="module")
-async def app():
-    app = create_app()
-    async with LifespanManager(app, startup_timeout=300, shutdown_timeout=300):
-        yield app
-
-
-@pytest.fixture(scope="module")
-async def client(app):
-    transport = httpx.ASGITransport(app)
-    async with httpx.AsyncClient(transport=transport, base_url="http://test", timeout=300) as c:
-        yield c
 
 
 def _lines(fig: dict) -> list[dict]:

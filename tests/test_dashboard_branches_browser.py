@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from .dashboard_browser import ARGS, CHROMIUM, chromium_missing, serve
+from .dashboard_browser import chromium_missing
 
 playwright_sync = pytest.importorskip("playwright.sync_api")
 pytestmark = pytest.mark.skipif(chromium_missing(), reason="Debian chromium missing")
@@ -34,20 +34,6 @@ RECORD_MAP = """() => {
   new MutationObserver(() => window.mapStatus.push(st.textContent))
     .observe(st, { childList: true, characterData: true, subtree: true });
 }"""
-
-
-@pytest.fixture(scope="module")
-def base_url():
-    with serve() as url:
-        yield url
-
-
-@pytest.fixture(scope="module")
-def browser():
-    with playwright_sync.sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
-        yield b
-        b.close()
 
 
 @pytest.fixture

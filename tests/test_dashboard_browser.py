@@ -13,7 +13,7 @@ import pytest
 
 from walker_core import WalkerParams, simulate
 
-from .dashboard_browser import ARGS, CHROMIUM, chromium_missing, serve
+from .dashboard_browser import chromium_missing
 from .reference_solver import reference_simulate
 
 playwright_sync = pytest.importorskip("playwright.sync_api")
@@ -23,20 +23,6 @@ SHOTS = Path(__file__).resolve().parents[1] / "docs" / "screenshots"
 pytestmark = pytest.mark.skipif(
     chromium_missing(), reason="Debian chromium missing: apt-get install chromium"
 )
-
-
-@pytest.fixture(scope="module")
-def base_url():
-    with serve() as url:
-        yield url
-
-
-@pytest.fixture(scope="module")
-def browser():
-    with playwright_sync.sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
-        yield b
-        b.close()
 
 
 def _status(base_url: str) -> dict:

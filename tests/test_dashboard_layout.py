@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from .dashboard_browser import ARGS, CHROMIUM, chromium_missing, serve
+from .dashboard_browser import chromium_missing
 
 playwright_sync = pytest.importorskip("playwright.sync_api")
 pytestmark = pytest.mark.skipif(chromium_missing(), reason="Debian chromium missing")
@@ -58,20 +58,6 @@ def _overlap(a, b) -> float:
 def _inside(inner, outer, slack: float = 0.5) -> bool:
     return (inner[0] >= outer[0] - slack and inner[1] >= outer[1] - slack
             and inner[2] <= outer[2] + slack and inner[3] <= outer[3] + slack)  # fmt: skip
-
-
-@pytest.fixture(scope="module")
-def base_url():
-    with serve() as url:
-        yield url
-
-
-@pytest.fixture(scope="module")
-def browser():
-    with playwright_sync.sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
-        yield b
-        b.close()
 
 
 def _open(browser, base_url, width, height, query=""):

@@ -3,34 +3,16 @@ field, in the cache key, in the OpenAPI document), and the push marked on Figure
 
 from __future__ import annotations
 
-import httpx
 import pytest
-from asgi_lifespan import LifespanManager
 
 import walker_core
 from server.api import limits
-from server.app import create_app
 from walker_core import Push, WalkerParams, simulate
 
 pytestmark = pytest.mark.anyio
 
 BASE = {"touchdown_angle": 68.0, "stiffness": 10_000.0, "energy": 810.0, "duration": 6.0}
 PUSH = {"time": 2.0, "dx": 0.3, "dy": 0.0}
-
-
-@pytest.fixture(scope="module")
-def anyio_backend():
-    return "asyncio"
-
-
-@pytest.fixture(scope="module")
-async def client():
-    app = create_app()
-    async with LifespanManager(app, startup_timeout=60, shutdown_timeout=60):
-        transport = httpx.ASGITransport(app)
-        async with httpx.AsyncClient(transport=transport, base_url="http://test",
-                                     timeout=120) as c:  # fmt: skip
-            yield c
 
 
 async def test_simulate_with_a_push_matches_walker_core(client):

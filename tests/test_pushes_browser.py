@@ -10,34 +10,25 @@ import re
 
 import pytest
 
-from .dashboard_browser import ARGS, CHROMIUM, chromium_missing, serve
+from .dashboard_browser import chromium_missing
 
 playwright_sync = pytest.importorskip("playwright.sync_api")
 pytestmark = pytest.mark.skipif(chromium_missing(), reason="Debian chromium missing")
 
 
 @pytest.fixture(scope="module")
-def base_url():
-    with serve() as url:
-        yield url
-
-
-@pytest.fixture(scope="module")
-def page(base_url):
-    with playwright_sync.sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
-        context = browser.new_context(viewport={"width": 1500, "height": 1100}, bypass_csp=True)
-        page = context.new_page()
-        errors: list[str] = []
-        page.on("pageerror", lambda e: errors.append(str(e)))
-        page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
-        page.goto(base_url + "/")
-        page.wait_for_function("() => window.walkerDashboard && walkerDashboard.renderedAll >= 1",
-                               timeout=60_000)  # fmt: skip
-        page.errors = errors
-        yield page
-        context.close()
-        browser.close()
+def page(browser, base_url):
+    context = browser.new_context(viewport={"width": 1500, "height": 1100}, bypass_csp=True)
+    page = context.new_page()
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    page.goto(base_url + "/")
+    page.wait_for_function("() => window.walkerDashboard && walkerDashboard.renderedAll >= 1",
+                           timeout=60_000)  # fmt: skip
+    page.errors = errors
+    yield page
+    context.close()
 
 
 def _js(page, expr: str):
