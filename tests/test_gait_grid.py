@@ -105,7 +105,6 @@ def test_same_map_with_any_executor_and_chunking():
     for i in range(len(ys)):
         for j in range(len(xs)):
             assert serial.rows[i][j] == pooled.rows[i][j]  # bit for bit
-            assert np.array_equal(serial.stats[i][j], pooled.stats[i][j])
     assert sum(len(c) for r in serial.rows for c in r) > 50
 
 

@@ -303,34 +303,6 @@ def coarse_point(par, energy, y_lo, y_hi, n_coarse, i, j):
     return y, dmax * (-1.0 + 2.0 * (j + 0.5) / n_coarse), dmax
 
 
-@njit(cache=True)
-def coarse_outcomes(par, energy, n_coarse, seed_rtol, counts):
-    """What the search's coarse grid says about the steps, stopping at the first walking step
-    (points visited centre-out): counts = [calls, flight steps, valid steps, walking steps]
-    of the points visited (walking steps 0 or 1)."""
-    for q in range(4):
-        counts[q] = 0.0
-    y_lo, y_hi = vlo_height_range_c(par, energy)
-    if y_hi <= y_lo:
-        return
-    c = 0.5 * (n_coarse - 1)
-    order = np.argsort(np.array([(i - c) ** 2 + (j - c) ** 2 + 1e-3 * (i * n_coarse + j)
-                                 for i in range(n_coarse) for j in range(n_coarse)]))  # fmt: skip
-    for q in range(order.shape[0]):
-        i = order[q] // n_coarse
-        j = order[q] % n_coarse
-        y, dy, _ = coarse_point(par, energy, y_lo, y_hi, n_coarse, i, j)
-        o, _, _, _, _, _, fl, _ = vlo_step(par, energy, y, dy, seed_rtol, seed_rtol)
-        counts[0] += 1.0
-        if o != INVALID:
-            counts[2] += 1.0
-        if fl > 0.0:
-            counts[1] += 1.0
-        if o == OK:
-            counts[3] += 1.0
-            return
-
-
 def coarse_grid(par, energy, y_lo, y_hi, n_coarse, seed_rtol, counts):
     """The search's coarse n_coarse x n_coarse grid over the region (dy scaled by dy_max(y)):
     adds [calls, flight steps, valid steps, walking steps] to `counts` and returns the box of

@@ -34,9 +34,6 @@ line dy = 0 (`_Cell.symmetric_near`: the 1-D roots of dy'(y, 0) bracketed near i
 Fixed points closer than 1e-7 are merged; every gait is a Newton fixed point with
 |P(s) - s| < 1e-11 (scaled units, as the search).
 
-Statistics for the `running` classification: the full search's where it ran; in cells with no
-gait, the search's 9 x 9 coarse grid visited centre-out up to the first walking step
-(`_gait_kernels.coarse_outcomes`); [0, 0, 1, 1] (walking steps exist) in other cells.
 """
 
 from __future__ import annotations
@@ -71,12 +68,10 @@ DEDUP = 1e-7
 
 @dataclass(frozen=True, slots=True)
 class GridGaits:
-    """Per cell (ny, nx, row-major lists): the walking gaits as `gaits.GaitRow`s (unsorted) and
-    the search statistics (see `gaits.gait_rows`; coarse-grid statistics in cells the full
-    search did not visit), and how many cells ran the full search."""
+    """Per cell (ny, nx, row-major lists): the walking gaits as `gaits.GaitRow`s (unsorted),
+    and how many cells ran the full search."""
 
     rows: list[list[list[gm.GaitRow]]]
-    stats: list[list[np.ndarray]]
     searched_cells: int
 
 
@@ -86,7 +81,7 @@ class GridGaits:
 class _Cell:
     """A cell's similar walker and its gaits (scaled units, rows of N_COLS)."""
 
-    __slots__ = ("par", "energy", "length", "time", "gaits", "stats", "searched")
+    __slots__ = ("par", "energy", "length", "time", "gaits", "searched")
 
     def __init__(self, params: WalkerParams | tuple):
         if isinstance(params, WalkerParams):
@@ -95,14 +90,12 @@ class _Cell:
         else:
             self.par, self.energy, self.length, self.time = params
         self.gaits: list[np.ndarray] = []
-        self.stats: np.ndarray | None = None
         self.searched = False
 
     def copy(self) -> _Cell:
         c = _Cell.__new__(_Cell)
         c.par, c.energy, c.length, c.time = self.par, self.energy, self.length, self.time
         c.gaits = [g.copy() for g in self.gaits]
-        c.stats = None if self.stats is None else self.stats.copy()
         c.searched = self.searched
         return c
 
@@ -155,14 +148,12 @@ class _Cell:
 
     def search(self) -> None:
         found = np.zeros((gk.MAX_GAITS, gk.N_COLS))
-        stats = np.zeros(4)
         n = gk.search_gaits_c(
             self.par, self.energy, gm.N_COARSE, gm.N_FINE, gm.N_SYMMETRIC, gm.SETTLE_STEPS,
-            gm.RTOL, gm.RTOL, gm.SEED_RTOL, gm.RESIDUAL_TOLERANCE, found, stats,
+            gm.RTOL, gm.RTOL, gm.SEED_RTOL, gm.RESIDUAL_TOLERANCE, found, np.zeros(4),
         )  # fmt: skip
         for i in range(n):
             self.add(found[i])
-        self.stats = stats
         self.searched = True
 
 
@@ -231,17 +222,9 @@ def sweep_line(cells: list[_Cell]) -> list[_Cell]:
     return out
 
 
-def coarse_stats(cell: _Cell) -> np.ndarray:
-    """[calls, flight steps, valid steps, walking steps] of the search's coarse grid, visited
-    centre-out up to the first walking step (`_gait_kernels.coarse_outcomes`)."""
-    counts = np.zeros(4)
-    gk.coarse_outcomes(cell.par, cell.energy, gm.N_COARSE, gm.SEED_RTOL, counts)
-    return counts
-
-
 # ----- tasks (module level: they run in worker processes) --------------------------------------
 
-CellState = tuple[np.ndarray, np.ndarray | None, bool]  # gaits (k, N_COLS), stats, searched
+CellState = tuple[np.ndarray, bool]  # gaits (k, N_COLS), searched
 
 
 @functools.lru_cache(maxsize=1 << 18)
@@ -257,16 +240,15 @@ def _similar(base: tuple, names: tuple[str, str], xv: float, yv: float) -> tuple
 def _cell(base, names, xv, yv, state: CellState | None) -> _Cell:
     c = _Cell(_similar(tuple(sorted(base.items())), tuple(names), xv, yv))
     if state is not None:
-        gaits, stats, searched = state
+        gaits, searched = state
         c.gaits = [g.copy() for g in gaits]
-        c.stats = None if stats is None else stats.copy()
         c.searched = searched
     return c
 
 
 def _state(c: _Cell) -> CellState:
     gaits = np.array(c.gaits).reshape(-1, gk.N_COLS)
-    return gaits, c.stats, c.searched
+    return gaits, c.searched
 
 
 def task_search(base: dict, names, cells: list) -> list:
@@ -381,9 +363,8 @@ def symmetric_counts_differ(state: list[list[CellState]]) -> list[tuple[int, int
 
 
 def task_finish(base: dict, names, cells: list) -> list:
-    """[(i, j, rows, stats)]: each gait's multipliers (dropped if a state 1e-4 away is not a
-    walking step, as in `gaits.gait_rows`), in the walker's own units; coarse statistics for
-    cells with no gait and no search."""
+    """[(i, j, rows)]: each gait's multipliers (dropped if a state 1e-4 away is not a walking
+    step, as in `gaits.gait_rows`), in the walker's own units."""
     out = []
     jac = np.empty((2, 2))
     row = np.empty(gk.N_COLS)
@@ -419,13 +400,7 @@ def task_finish(base: dict, names, cells: list) -> list:
                     steps=(step,),
                 )  # fmt: skip
             )
-        if c.stats is not None:
-            stats = c.stats
-        elif rows:
-            stats = np.array([0.0, 0.0, 1.0, 1.0])  # walking steps exist: the gaits'
-        else:
-            stats = coarse_stats(c)
-        out.append((i, j, rows, stats))
+        out.append((i, j, rows))
     return out
 
 
@@ -501,7 +476,7 @@ def walking_gaits_on_grid(
         return [items[k : k + chunk_cells] for k in range(0, len(items), chunk_cells)]
 
     def search(cells):
-        todo = [cell_args(i, j) for i, j in cells if not (state[i][j] and state[i][j][2])]
+        todo = [cell_args(i, j) for i, j in cells if not (state[i][j] and state[i][j][1])]
         store(run(task_search, [(base, names, c) for c in chunked(todo)]))
         return len(todo)
 
@@ -549,12 +524,10 @@ def walking_gaits_on_grid(
     finished = run(task_finish, [(base, names, c) for c in chunked(
         [cell_args(i, j) for i in range(ny) for j in range(nx)])])  # fmt: skip
     out_rows: list[list[list[gm.GaitRow]]] = [[[] for _ in range(nx)] for _ in range(ny)]
-    out_stats: list[list[np.ndarray]] = [[np.zeros(4)] * nx for _ in range(ny)]
     for part in finished:
-        for i, j, r, st in part:
+        for i, j, r in part:
             out_rows[i][j] = r
-            out_stats[i][j] = st
-    return GridGaits(rows=out_rows, stats=out_stats, searched_cells=searched)
+    return GridGaits(rows=out_rows, searched_cells=searched)
 
 
 def serial_runner(task: Callable, args: list) -> list:
@@ -566,4 +539,3 @@ def warm_up() -> None:
     """Compile (or load from the cache) the kernels the grid uses."""
     p = WalkerParams()
     gm.gait_rows(p)
-    coarse_stats(_Cell(p))
