@@ -17,7 +17,9 @@ D. the same along every row;
 E. at folds and branch ends between neighbours (a neighbour's gait that no gait of the cell
    continues: none within LOST, or two of the neighbour's gaits nearest to the same one), the
    lost gait is followed across by Newton at SUBSTEPS intermediate parameter values;
-F. stages C and D again on the columns and rows where E found gaits;
+F. stages C and D again on the columns and rows where E found gaits, from the gaits not yet
+   followed along that direction (a gait already followed along it would only lead to its
+   known continuations again);
 G. where the number of symmetric gaits changes between neighbours (a symmetric branch ends,
    folds, or lives in an island of cells between the lattice's), the roots of dy'(y, 0) on
    either side of each symmetric gait (`_Cell.symmetric_beside`) and near each neighbour's
@@ -64,6 +66,12 @@ SYMMETRIC_OFFSETS = (0.002, 0.005, 0.01, 0.02)
 PARTNER_OFFSETS = (0.001, 0.002, 0.005, 0.01, 0.02)
 EDGE_BISECTIONS = 8  # towards the edge of the walking steps on dy = 0, in the scans beside
 DEDUP = 1e-7
+#: a cell's gait is a `_gait_kernels` row (N_COLS) and, in column COL_SWEPT, the directions it
+#: has been followed in (ALONG_X | ALONG_Y): a later sweep in the same direction gives it no
+#: Newton (it would only find its known continuations again)
+COL_SWEPT = gk.N_COLS
+ROW_COLS = gk.N_COLS + 1
+ALONG_X, ALONG_Y = 1, 2
 
 
 @dataclass(frozen=True, slots=True)
@@ -79,7 +87,7 @@ class GridGaits:
 
 
 class _Cell:
-    """A cell's similar walker and its gaits (scaled units, rows of N_COLS)."""
+    """A cell's similar walker and its gaits (scaled units, rows of ROW_COLS)."""
 
     __slots__ = ("par", "energy", "length", "time", "gaits", "searched")
 
@@ -110,9 +118,12 @@ class _Cell:
         return -1
 
     def add(self, row: np.ndarray) -> bool:
+        """Adds the gait (a kernel row, N_COLS or more) unless the cell has it; not swept."""
         if self.index(row) >= 0:
             return False
-        self.gaits.append(row.copy())
+        new = np.zeros(ROW_COLS)
+        new[: gk.N_COLS] = row[: gk.N_COLS]
+        self.gaits.append(new)
         return True
 
     def symmetric_near(self, y: float, edge_bisections: int = 0) -> int:
@@ -157,10 +168,11 @@ class _Cell:
         self.searched = True
 
 
-def _propagate(src: _Cell, dst: _Cell, row: np.ndarray, known=None) -> list[int]:
-    """Newton in dst from every gait of src that is not matched to one of dst's and not in
-    `known` (indices of src gaits whose continuation into dst is already known). Returns, for
-    each dst gait, the index of the src gait it was reached from or matched to (-1: none)."""
+def _propagate(src: _Cell, dst: _Cell, row: np.ndarray, along: int, known=None) -> list[int]:
+    """Newton in dst from every gait of src that is not matched to one of dst's, not in
+    `known` (indices of src gaits whose continuation into dst is already known) and not swept
+    `along` this direction before. Returns, for each dst gait, the index of the src gait it was
+    reached from or matched to (-1: none)."""
     origin = [-1] * len(dst.gaits)
     if not src.gaits:
         return origin
@@ -169,14 +181,14 @@ def _propagate(src: _Cell, dst: _Cell, row: np.ndarray, known=None) -> list[int]
         if k >= 0:
             origin[k] = i
     for i, g in enumerate(src.gaits):
-        if matched[i] >= 0 or (known is not None and i in known):
+        if matched[i] >= 0 or (known is not None and i in known) or int(g[COL_SWEPT]) & along:
             continue
         ok = gk.newton_c(dst.par, dst.energy, g[gk.COL_Y], g[gk.COL_DY], gm.RTOL, gm.RTOL,
                          gm.SEED_RTOL, gm.RESIDUAL_TOLERANCE, 20, row)  # fmt: skip
         k = dst.index(row) if ok else -1
         other = k >= 0 and origin[k] >= 0 and origin[k] != i  # another gait's continuation
         if ok and k < 0:
-            dst.gaits.append(row.copy())
+            dst.add(row)
             origin.append(i)
         elif ok and origin[k] < 0:
             origin[k] = i
@@ -208,23 +220,27 @@ def _matches(src: list[np.ndarray], dst: list[np.ndarray]) -> list[int]:
     return out
 
 
-def sweep_line(cells: list[_Cell]) -> list[_Cell]:
-    """Gaits followed along a line of cells, forwards then backwards (a new list of cells).
-    Backwards, a gait of cell j + 1 reached from a gait of cell j is not followed back."""
+def sweep_line(cells: list[_Cell], along: int) -> list[_Cell]:
+    """Gaits followed along a line of cells (direction `along`), forwards then backwards (a
+    new list of cells); every gait is then marked swept along it. Backwards, a gait of cell
+    j + 1 reached from a gait of cell j is not followed back."""
     out = [c.copy() for c in cells]
     row = np.empty(gk.N_COLS)
     origins: list[list[int]] = [[] for _ in out]
     for j in range(1, len(out)):
-        origins[j] = _propagate(out[j - 1], out[j], row)
+        origins[j] = _propagate(out[j - 1], out[j], row, along)
     for j in range(len(out) - 2, -1, -1):
         known = {k for k, o in enumerate(origins[j + 1]) if o >= 0}
-        _propagate(out[j + 1], out[j], row, known)
+        _propagate(out[j + 1], out[j], row, along, known)
+    for c in out:
+        for g in c.gaits:
+            g[COL_SWEPT] = int(g[COL_SWEPT]) | along
     return out
 
 
 # ----- tasks (module level: they run in worker processes) --------------------------------------
 
-CellState = tuple[np.ndarray, bool]  # gaits (k, N_COLS), searched
+CellState = tuple[np.ndarray, bool]  # gaits (k, ROW_COLS), searched
 
 
 @functools.lru_cache(maxsize=1 << 18)
@@ -247,7 +263,7 @@ def _cell(base, names, xv, yv, state: CellState | None) -> _Cell:
 
 
 def _state(c: _Cell) -> CellState:
-    gaits = np.array(c.gaits).reshape(-1, gk.N_COLS)
+    gaits = np.array(c.gaits).reshape(-1, ROW_COLS)
     return gaits, c.searched
 
 
@@ -261,10 +277,11 @@ def task_search(base: dict, names, cells: list) -> list:
     return out
 
 
-def task_line(base: dict, names, line: list) -> list:
-    """States along one grid line [(i, j, x value, y value, state)] after a sweep."""
+def task_line(base: dict, names, line: list, along: int) -> list:
+    """States along one grid line [(i, j, x value, y value, state)] after a sweep in direction
+    `along` (ALONG_X: a row, ALONG_Y: a column)."""
     cells = [_cell(base, names, xv, yv, st) for _, _, xv, yv, st in line]
-    swept = sweep_line(cells)
+    swept = sweep_line(cells, along)
     return [(i, j, _state(c)) for (i, j, _, _, _), c in zip(line, swept, strict=True)]
 
 
@@ -481,12 +498,12 @@ def walking_gaits_on_grid(
         return len(todo)
 
     def rows(which):
-        store(run(task_line, [(base, names, [cell_args(i, j) for j in range(nx)])
+        store(run(task_line, [(base, names, [cell_args(i, j) for j in range(nx)], ALONG_X)
                               for i in which]))  # fmt: skip
 
     def columns(which=None):
         which = range(nx) if which is None else which
-        store(run(task_line, [(base, names, [cell_args(i, j) for i in range(ny)])
+        store(run(task_line, [(base, names, [cell_args(i, j) for i in range(ny)], ALONG_Y)
                               for j in which]))  # fmt: skip
 
     lat_i = lattice_indices(ny, lattice_step(base, names[1], ys))
