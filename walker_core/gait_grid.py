@@ -16,10 +16,13 @@ C. the same along every column, from the lattice rows' gaits;
 D. the same along every row;
 E. at folds and branch ends between neighbours (a neighbour's gait that no gait of the cell
    continues: none within LOST, or two of the neighbour's gaits nearest to the same one), the
-   lost gait is followed across by Newton at SUBSTEPS intermediate parameter values;
+   lost gait is followed across by Newton at SUBSTEPS intermediate parameter values (each
+   seeded by the secant through the two before);
 F. stages C and D again on the columns and rows where E found gaits, from the gaits not yet
    followed along that direction (a gait already followed along it would only lead to its
-   known continuations again);
+   known continuations again); then E and F again from the gaits they found, up to
+   FOLLOW_ROUNDS times (a fast branch that F reaches late is followed on across its
+   neighbours);
 G. where the number of symmetric gaits changes between neighbours (a symmetric branch ends,
    folds, or lives in an island of cells between the lattice's), the roots of dy'(y, 0) on
    either side of each symmetric gait (`_Cell.symmetric_beside`) and near each neighbour's
@@ -286,6 +289,7 @@ def task_line(base: dict, names, line: list, along: int) -> list:
 
 
 SUBSTEPS = 4  # a lost gait is followed from its cell to the neighbour in this many steps
+FOLLOW_ROUNDS = 3  # of stages E and F: each follows the gaits the one before found
 
 
 def task_follow(base: dict, names, cells: list) -> list:
@@ -300,15 +304,17 @@ def task_follow(base: dict, names, cells: list) -> list:
         c = _cell(base, names, xv, yv, state)
         for g, x0, y0 in lost:
             y, dy = g[gk.COL_Y], g[gk.COL_DY]
+            vy = vd = 0.0  # the branch's change over the last substep (secant predictor)
             ok = True
             for q in range(1, SUBSTEPS + 1):
                 w = q / SUBSTEPS
                 par, energy, _, _ = _similar(key, tuple(names), x0 + w * (xv - x0),
                                              y0 + w * (yv - y0))  # fmt: skip
-                if not gk.newton_c(par, energy, y, dy, gm.RTOL, gm.RTOL, gm.SEED_RTOL,
+                if not gk.newton_c(par, energy, y + vy, dy + vd, gm.RTOL, gm.RTOL, gm.SEED_RTOL,
                                    gm.RESIDUAL_TOLERANCE, 20, row):  # fmt: skip
                     ok = False
                     break
+                vy, vd = row[gk.COL_Y] - y, row[gk.COL_DY] - dy
                 y, dy = row[gk.COL_Y], row[gk.COL_DY]
             new = ok and c.add(row)
             if not new and abs(g[gk.COL_DY]) < SYMMETRIC:
@@ -513,26 +519,32 @@ def walking_gaits_on_grid(
     columns()  # C
     rows(range(ny))  # D
     # E: at folds and branch ends between neighbours (a neighbour's gait that no gait of the
-    # cell continues), follow the lost gait across in substeps and try a cloud of seeds
-    todo = []
-    for i in range(ny):
-        for j in range(nx):
-            mine = state[i][j][0]
-            lost = []
-            for di, dj in ((1, 0), (-1, 0), (0, 1), (0, -1)):
-                ii, jj = i + di, j + dj
-                if 0 <= ii < ny and 0 <= jj < nx and len(state[ii][jj][0]):
-                    src = state[ii][jj][0]
-                    lost += [(src[a], float(xs[jj]), float(ys[ii])) for a in _lost(src, mine)]
-            if lost:
-                todo.append(cell_args(i, j) + (lost,))
-    before = [[len(state[i][j][0]) for j in range(nx)] for i in range(ny)]
-    store(run(task_follow, [(base, names, c) for c in chunked(todo)]))
-    changed = [(i, j) for i in range(ny) for j in range(nx)
-               if len(state[i][j][0]) != before[i][j]]  # fmt: skip
-    # F: the new gaits followed along their columns and rows
-    columns(sorted({j for _, j in changed}))
-    rows(sorted({i for i, _ in changed}))
+    # cell continues), follow the lost gait across in substeps; F: the gaits found, along their
+    # columns and rows. Again (FOLLOW_ROUNDS at most) for the gaits E and F found.
+    offered = [[0] * nx for _ in range(ny)]  # a cell's gaits before these were offered to E
+    for _ in range(FOLLOW_ROUNDS):
+        todo = []
+        for i in range(ny):
+            for j in range(nx):
+                mine = state[i][j][0]
+                lost = []
+                for di, dj in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+                    ii, jj = i + di, j + dj
+                    if 0 <= ii < ny and 0 <= jj < nx and len(state[ii][jj][0]) > offered[ii][jj]:
+                        src = state[ii][jj][0]
+                        lost += [(src[a], float(xs[jj]), float(ys[ii]))
+                                 for a in _lost(src, mine) if a >= offered[ii][jj]]  # fmt: skip
+                if lost:
+                    todo.append(cell_args(i, j) + (lost,))
+        before = [[len(state[i][j][0]) for j in range(nx)] for i in range(ny)]
+        offered = before
+        if not todo:
+            break
+        store(run(task_follow, [(base, names, c) for c in chunked(todo)]))
+        changed = [(i, j) for i in range(ny) for j in range(nx)
+                   if len(state[i][j][0]) != before[i][j]]  # fmt: skip
+        columns(sorted({j for _, j in changed}))
+        rows(sorted({i for i, _ in changed}))
     # G: where the number of symmetric gaits changes between neighbours, the symmetric gaits
     # beside each symmetric gait (islands of a branch between lattice cells, folds)
     store(run(task_beside, [(base, names, c) for c in chunked(
