@@ -132,3 +132,70 @@ def test_symmetric_gait_beside_another_next_to_the_running_edge():
     assert math.hypot(g[0] - low[0], g[1] - low[1]) < 1e-6
     r = return_map(p, g[0], g[1])
     assert r.ok and math.hypot(r.y - g[0], r.dy - g[1]) < 1e-10
+
+
+# the 100 x 100 grid of bench_gaits.py and benchmarks/recall_gait_grid.py
+BENCH_ALPHA = np.linspace(60.0, 80.0, 100)
+BENCH_K = np.linspace(5_000.0, 30_000.0, 100)
+
+
+def test_a_fast_branch_is_followed_across_a_cell_by_secant_predicted_substeps():
+    """822 J, 63.03 deg: an asymmetric branch hugging the running edge moves 0.11 m/s in dy
+    between 6,768 and 6,515 N/m. Stage E's substeps reach it there only when each is seeded
+    by the secant through the two before (from the gait itself, Newton fails)."""
+    base = _base(822.0)
+    alpha, k_from, k_to = float(BENCH_ALPHA[15]), float(BENCH_K[7]), float(BENCH_K[6])
+    par, energy, _, _ = gg._similar(tuple(sorted(base.items())), NAMES, alpha, k_from)
+    row = np.empty(gg.gk.N_COLS)
+    assert gg.gk.newton_c(par, energy, 0.99643153, 0.09940193, 1e-12, 1e-12, 1e-9, 1e-11, 20,
+                          row)  # fmt: skip
+    lost = [(row.copy(), alpha, k_from)]
+    [(_, _, (gaits, _))] = gg.task_follow(base, NAMES, [(0, 0, alpha, k_to, None, lost)])
+    assert len(gaits) == 1
+    y, dy = gaits[0][gg.gk.COL_Y], gaits[0][gg.gk.COL_DY]
+    assert dy - row[gg.gk.COL_DY] > 0.1
+    r = return_map(WalkerParams(touchdown_angle=alpha, stiffness=k_to, energy=822.0), y, dy)
+    assert r.ok and math.hypot(r.y - y, r.dy - dy) < 1e-10
+
+
+def test_a_second_round_of_following_finds_gaits_the_first_reaches_too_late(monkeypatch):
+    """822 J, 64-69 deg, 5-10.8 kN/m (24 x 24 cells of the benchmark's grid): a stable branch
+    near the running edge that the first round of stages E and F reaches only at its last
+    step; the next round follows it into cells one round leaves without it. Every gait of one
+    round is in the full map, and each extra gait is a stable fixed point to 1e-10."""
+    base = _base(822.0)
+    xs, ys = BENCH_ALPHA[20:44], BENCH_K[0:24]
+    full = gg.walking_gaits_on_grid(base, NAMES, xs, ys, gg.serial_runner)
+    monkeypatch.setattr(gg, "FOLLOW_ROUNDS", 1)
+    one = gg.walking_gaits_on_grid(base, NAMES, xs, ys, gg.serial_runner)
+    extra = []
+    for i in range(len(ys)):
+        for j in range(len(xs)):
+            assert all(r in full.rows[i][j] for r in one.rows[i][j])
+            extra += [(i, j, r) for r in full.rows[i][j] if r not in one.rows[i][j]]
+    assert len(extra) >= 2
+    for i, j, r in extra:
+        p = WalkerParams(touchdown_angle=xs[j], stiffness=ys[i], energy=822.0)
+        back = return_map(p, r.y, r.dy)
+        assert r.spectral_radius < 1.0 and back.ok
+        assert math.hypot(back.y - r.y, back.dy - r.dy) < 1e-10
+
+
+def test_a_line_swept_again_in_the_same_direction_costs_no_newton(monkeypatch):
+    """A gait already followed along a direction is not followed along it again (stage F
+    sweeps only the gaits E found); along the other direction it is."""
+    base = _base(816.0)
+    key = tuple(sorted(base.items()))
+    cells = [gg._Cell(gg._similar(key, NAMES, float(a), 15_000.0)) for a in BENCH_ALPHA[40:52]]
+    cells[0].search()
+    assert cells[0].gaits
+    once = gg.sweep_line(cells, gg.ALONG_X)
+    calls = []
+    newton = gg.gk.newton_c
+    monkeypatch.setattr(gg.gk, "newton_c", lambda *a: calls.append(a) or newton(*a))
+    twice = gg.sweep_line(once, gg.ALONG_X)
+    assert calls == []
+    assert [[g.tolist() for g in c.gaits] for c in twice] == [
+        [g.tolist() for g in c.gaits] for c in once]  # fmt: skip
+    gg.sweep_line(once, gg.ALONG_Y)
+    assert len(calls) >= len(once[0].gaits)  # forwards from the first cell at least
