@@ -56,8 +56,8 @@ from .params import WalkerParams
 from .similarity import scaled_problem
 
 LATTICE = 5
-#: the lattice is at most this far apart (deg; m g / l0; m g l0): 1 deg, ~1.3 kN/m, ~6 J
-LATTICE_SPACING = {"touchdown_angle": 1.0, "stiffness": 1.6, "energy": 0.008}
+#: the lattice is at most this far apart (deg; m g / l0; m g l0): 1.05 deg, ~1.33 kN/m, ~6 J
+LATTICE_SPACING = {"touchdown_angle": 1.05, "stiffness": 1.7, "energy": 0.008}
 MATCH = 2e-3  # scaled (m, m/s): a seed this close to a known gait, mutually nearest, is skipped
 BORN_MULTIPLIER = 0.15  # a gait with a real multiplier this close to +1: eigenvector seeds
 BORN_OFFSETS = (0.005, 0.02, 0.08)  # scaled distances of those seeds along the eigenvector
@@ -289,7 +289,7 @@ def task_line(base: dict, names, line: list, along: int) -> list:
 
 
 SUBSTEPS = 4  # a lost gait is followed from its cell to the neighbour in this many steps
-FOLLOW_ROUNDS = 3  # of stages E and F: each follows the gaits the one before found
+FOLLOW_ROUNDS = 8  # of stages E and F: each follows the gaits the one before found
 
 
 def task_follow(base: dict, names, cells: list) -> list:
@@ -543,6 +543,8 @@ def walking_gaits_on_grid(
         store(run(task_follow, [(base, names, c) for c in chunked(todo)]))
         changed = [(i, j) for i in range(ny) for j in range(nx)
                    if len(state[i][j][0]) != before[i][j]]  # fmt: skip
+        if not changed:
+            break
         columns(sorted({j for _, j in changed}))
         rows(sorted({i for i, _ in changed}))
     # G: where the number of symmetric gaits changes between neighbours, the symmetric gaits
