@@ -150,7 +150,8 @@ def test_a_fast_branch_is_followed_across_a_cell_by_secant_predicted_substeps():
     assert gg.gk.newton_c(par, energy, 0.99643153, 0.09940193, 1e-12, 1e-12, 1e-9, 1e-11, 20,
                           row)  # fmt: skip
     lost = [(row.copy(), alpha, k_from)]
-    [(_, _, (gaits, _))] = gg.task_follow(base, NAMES, [(0, 0, alpha, k_to, None, lost)])
+    [(_, _, state)] = gg.task_follow(base, NAMES, [(0, 0, alpha, k_to, None, lost)])
+    gaits = gg.gaits_of(state)
     assert len(gaits) == 1
     y, dy = gaits[0][gg.gk.COL_Y], gaits[0][gg.gk.COL_DY]
     assert dy - row[gg.gk.COL_DY] > 0.1

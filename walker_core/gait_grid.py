@@ -243,7 +243,16 @@ def sweep_line(cells: list[_Cell], along: int) -> list[_Cell]:
 
 # ----- tasks (module level: they run in worker processes) --------------------------------------
 
-CellState = tuple[np.ndarray, bool]  # gaits (k, ROW_COLS), searched
+#: what a task gets and gives for a cell: its gaits (k x ROW_COLS floats as bytes: cheap to
+#: pickle to and from the worker processes) and whether the full search ran there
+CellState = tuple[bytes, bool]
+
+
+def gaits_of(state: CellState | None) -> np.ndarray:
+    """The gait rows (k, ROW_COLS) of a cell's state (read-only)."""
+    if state is None:
+        return np.zeros((0, ROW_COLS))
+    return np.frombuffer(state[0]).reshape(-1, ROW_COLS)
 
 
 @functools.lru_cache(maxsize=1 << 18)
@@ -259,15 +268,13 @@ def _similar(base: tuple, names: tuple[str, str], xv: float, yv: float) -> tuple
 def _cell(base, names, xv, yv, state: CellState | None) -> _Cell:
     c = _Cell(_similar(tuple(sorted(base.items())), tuple(names), xv, yv))
     if state is not None:
-        gaits, searched = state
-        c.gaits = [g.copy() for g in gaits]
-        c.searched = searched
+        c.gaits = [g.copy() for g in gaits_of(state)]
+        c.searched = state[1]
     return c
 
 
 def _state(c: _Cell) -> CellState:
-    gaits = np.array(c.gaits).reshape(-1, ROW_COLS)
-    return gaits, c.searched
+    return np.array(c.gaits).reshape(-1, ROW_COLS).tobytes(), c.searched
 
 
 def task_search(base: dict, names, cells: list) -> list:
@@ -359,26 +366,26 @@ def _symmetric_heights(gaits: np.ndarray) -> list[float]:
     return [float(g[gk.COL_Y]) for g in gaits if abs(g[gk.COL_DY]) < SYMMETRIC]
 
 
-def lacking_heights(state: list[list[CellState]], i: int, j: int) -> list[float]:
+def lacking_heights(gaits: list[list[np.ndarray]], i: int, j: int) -> list[float]:
     """Heights of the symmetric gaits of the neighbours of cell (i, j) that no symmetric gait
     of the cell is within SYMMETRIC_OFFSETS[-1] of (sorted, duplicates within MATCH merged)."""
-    mine = _symmetric_heights(state[i][j][0])
+    mine = _symmetric_heights(gaits[i][j])
     out: list[float] = []
     for di, dj in ((1, 0), (-1, 0), (0, 1), (0, -1)):
         ii, jj = i + di, j + dj
-        if 0 <= ii < len(state) and 0 <= jj < len(state[0]):
-            for y in _symmetric_heights(state[ii][jj][0]):
+        if 0 <= ii < len(gaits) and 0 <= jj < len(gaits[0]):
+            for y in _symmetric_heights(gaits[ii][jj]):
                 if all(abs(y - m) > SYMMETRIC_OFFSETS[-1] for m in mine):
                     out.append(y)
     out.sort()
     return [y for k, y in enumerate(out) if k == 0 or y - out[k - 1] > MATCH]
 
 
-def symmetric_counts_differ(state: list[list[CellState]]) -> list[tuple[int, int]]:
+def symmetric_counts_differ(gaits: list[list[np.ndarray]]) -> list[tuple[int, int]]:
     """Cells whose number of symmetric gaits differs from a neighbour's (a symmetric branch
     ends, folds or appears between them)."""
-    ny, nx = len(state), len(state[0])
-    n = [[int(np.sum(np.abs(state[i][j][0][:, gk.COL_DY]) < SYMMETRIC)) for j in range(nx)]
+    ny, nx = len(gaits), len(gaits[0])
+    n = [[int(np.sum(np.abs(gaits[i][j][:, gk.COL_DY]) < SYMMETRIC)) for j in range(nx)]
          for i in range(ny)]  # fmt: skip
     return [(i, j) for i in range(ny) for j in range(nx)
             if any(0 <= i + di < ny and 0 <= j + dj < nx and n[i + di][j + dj] != n[i][j]
@@ -486,6 +493,7 @@ def walking_gaits_on_grid(
     argument tuple (in any order, on any executor) and returns the results in order."""
     ny, nx = len(ys), len(xs)
     state: list[list[CellState | None]] = [[None] * nx for _ in range(ny)]
+    gaits = [[gaits_of(None)] * nx for _ in range(ny)]  # the states' gait rows
 
     def cell_args(i, j):
         return (i, j, float(xs[j]), float(ys[i]), state[i][j])
@@ -494,6 +502,7 @@ def walking_gaits_on_grid(
         for part in results:
             for i, j, st in part:
                 state[i][j] = st
+                gaits[i][j] = gaits_of(st)
 
     def chunked(items):
         return [items[k : k + chunk_cells] for k in range(0, len(items), chunk_cells)]
@@ -526,23 +535,23 @@ def walking_gaits_on_grid(
         todo = []
         for i in range(ny):
             for j in range(nx):
-                mine = state[i][j][0]
+                mine = gaits[i][j]
                 lost = []
                 for di, dj in ((1, 0), (-1, 0), (0, 1), (0, -1)):
                     ii, jj = i + di, j + dj
-                    if 0 <= ii < ny and 0 <= jj < nx and len(state[ii][jj][0]) > offered[ii][jj]:
-                        src = state[ii][jj][0]
+                    if 0 <= ii < ny and 0 <= jj < nx and len(gaits[ii][jj]) > offered[ii][jj]:
+                        src = gaits[ii][jj]
                         lost += [(src[a], float(xs[jj]), float(ys[ii]))
                                  for a in _lost(src, mine) if a >= offered[ii][jj]]  # fmt: skip
                 if lost:
                     todo.append(cell_args(i, j) + (lost,))
-        before = [[len(state[i][j][0]) for j in range(nx)] for i in range(ny)]
+        before = [[len(gaits[i][j]) for j in range(nx)] for i in range(ny)]
         offered = before
         if not todo:
             break
         store(run(task_follow, [(base, names, c) for c in chunked(todo)]))
         changed = [(i, j) for i in range(ny) for j in range(nx)
-                   if len(state[i][j][0]) != before[i][j]]  # fmt: skip
+                   if len(gaits[i][j]) != before[i][j]]  # fmt: skip
         if not changed:
             break
         columns(sorted({j for _, j in changed}))
@@ -550,8 +559,8 @@ def walking_gaits_on_grid(
     # G: where the number of symmetric gaits changes between neighbours, the symmetric gaits
     # beside each symmetric gait (islands of a branch between lattice cells, folds)
     store(run(task_beside, [(base, names, c) for c in chunked(
-        [cell_args(i, j) + (lacking_heights(state, i, j),)
-         for i, j in symmetric_counts_differ(state)])]))  # fmt: skip
+        [cell_args(i, j) + (lacking_heights(gaits, i, j),)
+         for i, j in symmetric_counts_differ(gaits)])]))  # fmt: skip
     finished = run(task_finish, [(base, names, c) for c in chunked(
         [cell_args(i, j) for i in range(ny) for j in range(nx)])])  # fmt: skip
     out_rows: list[list[list[gm.GaitRow]]] = [[[] for _ in range(nx)] for _ in range(ny)]

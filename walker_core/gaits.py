@@ -62,6 +62,16 @@ class GaitStep:
     def to_dict(self) -> dict:
         return {name: getattr(self, name) for name in self.__slots__}
 
+    def __reduce__(self):
+        return _by_fields(self)
+
+
+def _by_fields(obj) -> tuple:
+    """Pickle a frozen slotted dataclass as its constructor and field values: several times
+    faster to load than the dataclass default (a map sends thousands of rows between
+    processes)."""
+    return type(obj), tuple(getattr(obj, name) for name in obj.__slots__)
+
 
 @dataclass(frozen=True, slots=True)
 class GaitRow:
@@ -82,6 +92,9 @@ class GaitRow:
     @property
     def spectral_radius(self) -> float:
         return max(abs(e) for e in self.eigenvalues)
+
+    def __reduce__(self):
+        return _by_fields(self)
 
 
 KINDS = ("walking", "running")
