@@ -12,6 +12,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import multiprocessing
 import os
+import queue
 import signal
 import threading
 import time
@@ -119,19 +120,29 @@ def run_chunks(
                     if progress is not None:
                         progress(done_units, total)
         else:
-            futures = {executor.submit(task, c): size(c) for c in chunks}
-            pending = set(futures)
-            while pending:
+            # each future reports to one queue when done: O(1) per result (cf.wait installs a
+            # waiter on every pending future at every call)
+            finished: queue.SimpleQueue = queue.SimpleQueue()
+            futures = {}
+            for c in chunks:
+                fut = executor.submit(task, c)
+                futures[fut] = size(c)
+                fut.add_done_callback(finished.put)
+            left = len(futures)
+            while left:
                 if cancelled():
-                    for fut in pending:
+                    for fut in futures:
                         fut.cancel()
                     raise MapCancelled(f"{what} cancelled")
-                done, pending = cf.wait(pending, timeout=0.1, return_when=cf.FIRST_COMPLETED)
-                for fut in done:
-                    on_result(fut.result())
-                    done_units += futures[fut]
-                    if progress is not None:
-                        progress(done_units, total)
+                try:
+                    fut = finished.get(timeout=0.1)
+                except queue.Empty:
+                    continue
+                left -= 1
+                on_result(fut.result())
+                done_units += futures[fut]
+                if progress is not None:
+                    progress(done_units, total)
     finally:
         if own:
             executor.shutdown(wait=True, cancel_futures=True)
