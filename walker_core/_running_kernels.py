@@ -156,9 +156,10 @@ def _bracket(par, energy, a, b, ga, gb, rtol, tol):
 
 
 @njit(cache=True)
-def polish(par, energy, y, rtol, res_tol, out):
-    """Secant iteration on P(y) - y from y at rtol until |P(y) - y| < res_tol; writes the fixed
-    point row (COL_*) into out and returns True on success."""
+def polish(par, energy, y, rtol, res_tol, out, max_step=1e-3):
+    """Secant iteration on P(y) - y from y at rtol until |P(y) - y| < res_tol, giving up on a
+    step longer than max_step (m); writes the fixed point row (COL_*) into out and returns
+    True on success."""
     h = 1e-7
     good, g0 = _residual(par, energy, y, rtol)
     if not good:
@@ -187,7 +188,7 @@ def polish(par, energy, y, rtol, res_tol, out):
         if g0 == g_prev:
             return False
         y_new = y - g0 * (y - y_prev) / (g0 - g_prev)
-        if not math.isfinite(y_new) or abs(y_new - y) > 1e-3:
+        if not math.isfinite(y_new) or abs(y_new - y) > max_step:
             return False
         good, g_new = _residual(par, energy, y_new, rtol)
         if not good:

@@ -160,12 +160,19 @@ def running_gait_rows(
     calls, scan steps that were running steps, scan steps that were mixed]. The search runs on
     the dynamically similar walker of `scaled_problem` (tolerances relative to l0)."""
     similar, length, time = scaled_problem(params)
-    speed = length / time
     par = similar.as_array()
     energy = similar.energy
     found = np.zeros((rk.MAX_GAITS, rk.N_COLS))
     stats = np.zeros(3)
     n = rk.search_running(par, energy, N_SCAN, rtol, SEED_RTOL, RESIDUAL_TOLERANCE, found, stats)
+    return rows_of(par, energy, length, time, found, n, rtol), stats
+
+
+def rows_of(par, energy, length, time, found, n, rtol: float = RTOL) -> list[RunningGaitRow]:
+    """`RunningGaitRow`s (in the walker's own units, scales `length` and `time`) of the first n
+    fixed-point rows of `found` of the similar walker (par, energy); a gait whose multiplier is
+    not defined (on the edge of the running region) is left out."""
+    speed = length / time
     rows = []
     for i in range(n):
         y = found[i, rk.COL_Y]
@@ -188,4 +195,4 @@ def running_gait_rows(
                 takeoff_angle=float(math.degrees(takeoff)),
             )  # fmt: skip
         )
-    return rows, stats
+    return rows

@@ -4,8 +4,10 @@
 The kinds searched are asked by `gaits` ("walking", "running" or "both"). The walking gaits of
 the cells come from `gait_grid.walking_gaits_on_grid`: the full search of `find_gaits` on a
 sparse lattice of cells and where branches end between neighbours, and the gaits followed from
-cell to cell (a neighbour's gaits are seeds, then Newton) everywhere. The running gaits are the
-complete 1-D search of `find_gaits` in every cell (`analyse_running_cell`). Both run as tasks in
+cell to cell (a neighbour's gaits are seeds, then Newton) everywhere. The running gaits come
+from `running_grid.running_gaits_on_grid`: the 1-D search of `find_gaits` on the same lattice
+and wherever a cell has fewer running gaits than a neighbour, and the secant iteration from the
+neighbours' gaits elsewhere. Both run as tasks in
 parallel (a process pool by default, any `concurrent.futures.Executor`, or a
 `dask.distributed.Client`) through `_parallel.run_chunks`, with a progress callback and
 cancellation; the result is the same cell for cell with any executor and chunking.
@@ -47,6 +49,7 @@ from .gait_grid import walking_gaits_on_grid, warm_up
 from .gaits import GAIT_SELECTIONS, gait_rows
 from .params import WalkerParams, check_finite
 from .running import running_gait_rows
+from .running_grid import running_gaits_on_grid
 
 CLASSIFICATIONS = ("stable_walking", "stable_running", "both_stable", "only_unstable", "none")
 STABLE_WALKING, STABLE_RUNNING, BOTH_STABLE, ONLY_UNSTABLE, NONE = range(5)
@@ -250,16 +253,6 @@ def analyse_cell(params: WalkerParams, gaits: str = "both") -> tuple[KindStats, 
     return walking, running, classify(walking, running)
 
 
-def _running_chunk(base: dict, names: tuple[str, str], cells: list[tuple[int, float, float]]):
-    """Worker: the running gaits of the cells [(flat index, x value, y value)] -> [(index,
-    running stats)]."""
-    template = WalkerParams(**base)
-    return [
-        (flat, analyse_running_cell(template.replace(**{names[0]: xv, names[1]: yv})))
-        for flat, xv, yv in cells
-    ]
-
-
 def _indexed(task: Callable, item: tuple[int, tuple]) -> tuple[int, Any]:
     """Worker: (k, task(*args)) of one (k, args) item (keeps the order of a batch)."""
     k, args = item
@@ -308,7 +301,9 @@ def _grid(
 # ----- driving the executor --------------------------------------------------------------------
 
 
-N_STAGES = 9  # task batches of `gait_grid.walking_gaits_on_grid` (for the progress fraction)
+#: task batches of `gait_grid.walking_gaits_on_grid` and `running_grid.running_gaits_on_grid`
+#: on a typical map (for the progress fraction; later batches share the last slot)
+N_STAGES = {"walking": 16, "running": 12}
 WALKING_SHARE = 0.85  # of the progress bar when both kinds are searched (walking costs most)
 
 
@@ -356,39 +351,39 @@ def _compute(
             max_workers=n_workers, mp_context=context, initializer=worker_init
         )
     try:
-        if walking:
+
+        def runner(kind: str, start: float, width: float):
+            """Runs one batch of grid tasks at a time, results in order; the progress bar moves
+            from `start` over `width` in N_STAGES[kind] slots."""
             stage = [0]
 
             def run(task, args: list) -> list:
-                """One batch of gait_grid tasks, results in order."""
                 out: list = [None] * len(args)
 
                 def keep(result) -> None:
                     k, value = result
                     out[k] = value
 
-                width = share / N_STAGES
-                start = min(stage[0], N_STAGES - 1) * width
+                slot = width / N_STAGES[kind]
+                first = start + min(stage[0], N_STAGES[kind] - 1) * slot
                 run_chunks(partial(_indexed, task), list(enumerate(args)), executor=executor,
-                           progress=scaled(start, width), cancel=cancel, on_result=keep,
+                           progress=scaled(first, slot), cancel=cancel, on_result=keep,
                            size=lambda _: 1, what="stability map")  # fmt: skip
                 stage[0] += 1
                 return out
 
-            grid = walking_gaits_on_grid(base_dict, names, xs, ys, run, chunk_cells=CHUNK_CELLS)
+            return run
+
+        if walking:
+            grid = walking_gaits_on_grid(base_dict, names, xs, ys, runner("walking", 0.0, share),
+                                         chunk_cells=CHUNK_CELLS)  # fmt: skip
             walking_stats = [[_kind_stats(grid.rows[i][j]) for j in range(nx)] for i in range(ny)]
         if running:
-            cells = [(i * nx + j, float(xs[j]), float(ys[i])) for i in range(ny) for j in range(nx)]
-            chunks = [cells[k : k + CHUNK_CELLS] for k in range(0, total, CHUNK_CELLS)]
-
-            def store(chunk_result) -> None:
-                for flat, stats in chunk_result:
-                    running_stats[flat // nx][flat % nx] = stats
-
-            run_chunks(partial(_running_chunk, base_dict, names), chunks, executor=executor,
-                       progress=scaled(1.0 - share if walking else 0.0, 1.0 - share if walking
-                                       else 1.0),
-                       cancel=cancel, on_result=store, what="stability map")  # fmt: skip
+            rows = running_gaits_on_grid(base_dict, names, xs, ys,
+                                         runner("running", share if walking else 0.0,
+                                                1.0 - share if walking else 1.0),
+                                         chunk_cells=CHUNK_CELLS)  # fmt: skip
+            running_stats = [[_kind_stats(rows[i][j]) for j in range(nx)] for i in range(ny)]
     finally:
         if own:
             executor.shutdown(wait=True, cancel_futures=True)
