@@ -13,6 +13,7 @@ from walker_core import WalkerParams, return_map
 from walker_core import gait_grid as gg
 
 from .brute_force_gaits import brute_force_gaits
+from .runners import pool_runner
 
 NAMES = ("touchdown_angle", "stiffness")
 
@@ -86,13 +87,6 @@ def test_recall_where_symmetric_branches_graze_l0():
     assert found >= 0.99 * total, (found, total)
 
 
-def _pool_runner(pool):
-    def run(task, args):
-        return [f.result() for f in [pool.submit(task, *a) for a in args]]
-
-    return run
-
-
 def test_same_map_with_any_executor_and_chunking():
     xs = np.linspace(64.0, 74.0, 12)
     ys = np.linspace(8_000.0, 20_000.0, 9)
@@ -100,7 +94,7 @@ def test_same_map_with_any_executor_and_chunking():
     serial = gg.walking_gaits_on_grid(base, NAMES, xs, ys, gg.serial_runner, chunk_cells=25)
     ctx = multiprocessing.get_context("forkserver")
     with cf.ProcessPoolExecutor(2, mp_context=ctx) as pool:
-        pooled = gg.walking_gaits_on_grid(base, NAMES, xs, ys, _pool_runner(pool), chunk_cells=7)
+        pooled = gg.walking_gaits_on_grid(base, NAMES, xs, ys, pool_runner(pool), chunk_cells=7)
     assert serial.searched_cells == pooled.searched_cells
     for i in range(len(ys)):
         for j in range(len(xs)):

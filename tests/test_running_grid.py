@@ -2,12 +2,18 @@
 from cell to cell finds exactly the gaits of the per-cell search (`running_gait_rows`, itself
 checked against a dense scan in tests/test_running.py), with the full search in few cells."""
 
+import concurrent.futures as cf
+import multiprocessing
+
 import numpy as np
 import pytest
 
 from walker_core import WalkerParams
+from walker_core import gait_grid as gg
 from walker_core import running_grid as rg
 from walker_core.running import running_gait_rows
+
+from .runners import pool_runner
 
 NAMES = ("touchdown_angle", "stiffness")
 BASE = {"touchdown_angle": 68.0, "stiffness": 10_000.0, "energy": 816.0, "mass": 80.0,
@@ -61,3 +67,13 @@ def test_without_the_searches_where_a_cell_has_fewer_gaits_some_are_missed(per_c
     missed = sum(len(per_cell[i][j]) - len(grid[i][j])
                  for i in range(len(K)) for j in range(len(ALPHA)))  # fmt: skip
     assert missed >= 10
+
+
+def test_same_running_gaits_with_any_executor_and_chunking():
+    serial = rg.running_gaits_on_grid(BASE, NAMES, ALPHA[::2], K[::2], gg.serial_runner)
+    ctx = multiprocessing.get_context("forkserver")
+    with cf.ProcessPoolExecutor(2, mp_context=ctx) as pool:
+        pooled = rg.running_gaits_on_grid(BASE, NAMES, ALPHA[::2], K[::2], pool_runner(pool),
+                                          chunk_cells=7)  # fmt: skip
+    assert pooled == serial  # bit for bit
+    assert sum(len(c) for r in serial for c in r) > 50
