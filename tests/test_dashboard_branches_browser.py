@@ -184,10 +184,10 @@ def test_a_newer_compute_cancels_the_older_map(page):
     deletes = []
     page.on("request", lambda r: deletes.append(r.url) if r.method == "DELETE" else None)
     page.fill("#map-angles", "60:80:200")
-    page.fill("#map-stiffness", "5:30:200")  # coarse 50 x 50 first: seconds, not at once
+    page.fill("#map-stiffness", "5:30:200")  # coarse 12 x 12 first (about 150 cells)
     page.click("#map-compute")
     page.wait_for_function(  # polling: the job was started (and is this tab's)
-        "() => /computing a first coarse 50 x 50 picture: \\d+ %/.test("
+        "() => /computing a first coarse 12 x 12 picture: \\d+ %/.test("
         "document.getElementById('map-status').textContent)",
         timeout=30_000,
     )

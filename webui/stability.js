@@ -1,13 +1,14 @@
 // The stability-map panel: computed on demand by /api/stability-maps jobs (with progress), drawn
 // by GET /api/figures/stability-map/{job id}. Progressive: a coarse grid over the same axes
-// (COARSE_FACTOR fewer cells each way, a small job of its own) is drawn first, then the full
+// (about COARSE_CELLS cells, a small job of its own) is drawn first, then the full
 // grid replaces it. Finished job ids are cached per request; a newer compute stops the older
 // one (and cancels the jobs this tab started); a click on a cell sets the touchdown angle and
 // stiffness sliders.
 
 import { requestJSON } from "./api.js";
 
-export const COARSE_FACTOR = 4; // the first picture: 1/4 of the cells along each axis
+export const COARSE_FACTOR = 4; // the first picture: at most 1/4 of the cells along each axis,
+const COARSE_CELLS = 150; // and fewer along both on a fine grid, to about this many cells
 const COARSE_MIN_CELLS = 150; // a grid this small is computed at once (a coarse job of it would be a few cells)
 const POLL_MS = 200;
 
@@ -26,7 +27,8 @@ const cells = (body) => body.touchdown_angles.num * body.stiffnesses.num;
 /** The coarse request over the same axes, or null when the grid is small enough as it is. */
 export function coarseRequest(body) {
   if (cells(body) < COARSE_MIN_CELLS) return null;
-  const thin = (axis) => ({ ...axis, num: Math.max(2, Math.ceil(axis.num / COARSE_FACTOR)) });
+  const factor = Math.max(COARSE_FACTOR, Math.ceil(Math.sqrt(cells(body) / COARSE_CELLS)));
+  const thin = (axis) => ({ ...axis, num: Math.max(2, Math.ceil(axis.num / factor)) });
   return { ...body, touchdown_angles: thin(body.touchdown_angles), stiffnesses: thin(body.stiffnesses) };
 }
 
