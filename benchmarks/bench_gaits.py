@@ -6,7 +6,8 @@ Times, in one run:
    branches from cell to cell (`walker_core.gait_grid`, process pool, one worker per core):
    walking only and with both kinds (walking and running searches, the default), in the order
    walking, both, both, walking, and the ratio of their sums; the running search alone per
-   cell (`running_gait_rows`); beside the previous method on the same grid: the full walking
+   cell (`running_gait_rows`); the same map (both kinds) on a Dask LocalCluster, compared cell
+   for cell with the process pool's; beside the previous method on the same grid: the full walking
    gait search in every cell (same pool size), their per-cell gait counts compared; and (not
    with --quick) the 200 x 200 map;
 3. a 10 x 10 sub-grid of the same map (every 10th cell) through the SAME search source
@@ -99,6 +100,36 @@ def median_time(fn, repeats: int) -> float:
     return float(np.median(times))
 
 
+MAP_ARRAYS = ("spectral_radius", "n_gaits", "n_stable", "stable_speed", "stable_step_duration",
+              "running_spectral_radius", "n_running", "n_stable_running", "running_speed",
+              "running_step_duration", "classification")  # fmt: skip
+
+
+def dask_map(pooled, angles, stiffnesses, workers: int) -> None:
+    """The same map (both kinds) on a Dask LocalCluster of `workers` processes, compared cell for
+    cell with the process pool's (skipped when dask.distributed is not installed)."""
+    try:
+        import distributed
+    except ImportError:
+        print("Dask: not installed, the comparison is skipped")
+        return
+    with (
+        distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                 dashboard_address=None) as cluster,
+        distributed.Client(cluster) as client,
+    ):  # fmt: skip
+        t0 = time.perf_counter()
+        m = stability_map(ENERGY, angles, stiffnesses, executor=client, gaits="both")
+        wall = time.perf_counter() - t0
+    same = [name for name in MAP_ARRAYS
+            if np.array_equal(getattr(m, name), getattr(pooled, name), equal_nan=True)]  # fmt: skip
+    print(f"the same map (both kinds) on a Dask LocalCluster, {workers} worker processes: "
+          f"{wall:.2f} s wall; cell for cell identical to the process pool's in "
+          f"{len(same)} of {len(MAP_ARRAYS)} arrays"
+          + ("" if len(same) == len(MAP_ARRAYS) else
+             f" (DIFFERENT: {', '.join(sorted(set(MAP_ARRAYS) - set(same)))})"))  # fmt: skip
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="30 x 30 map, 3 x 3 scipy sub-grid")
@@ -159,6 +190,7 @@ def main() -> None:
         print(f"   classes ({name}): " + ", ".join(
             f"{c} {k}" for c, k in zip(CLASSIFICATIONS, counts.tolist(), strict=True)))  # fmt: skip
     assert np.array_equal(m.spectral_radius, m_both.spectral_radius, equal_nan=True)
+    dask_map(m_both, angles, stiffnesses, workers)
     all_cells = [(float(angles[j]), float(stiffnesses[i])) for i in range(n) for j in range(n)]
     t_old, cpu_old, old = run_cells(compiled_cell, all_cells, workers)
     print(
