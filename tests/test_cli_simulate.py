@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from server.cli import main
-from walker_core import WalkerParams, simulate
+from walker_core import Push, WalkerParams, simulate
 
 
 def test_simulate_prints_metrics_and_writes_json(tmp_path, capsys):
@@ -28,6 +28,10 @@ def test_simulate_prints_metrics_and_writes_json(tmp_path, capsys):
         (["--energy", "500"], "energy"),
         (["--duration", "-1"], "duration"),
         (["--out", "x.txt"], "--out"),
+        (["--push", "3:0.1"], "--push: write T:DX:DY"),
+        (["--push", "3:20:0"], "push.dx = 20 m/s is out of range: need -10 <= push.dx <= 10"),
+        (["--push=-1:0:0"], "push.time = -1 s is out of range"),
+        (["--push"] + ["1:0:0", "--push"] * 20 + ["1:0:0"], "at most 20 pushes"),
     ],
 )
 def test_bad_arguments_exit_2_with_one_line(args, needle, capsys):
@@ -67,3 +71,21 @@ def test_installed_walker_entry_point_runs(tmp_path):
     assert help_.returncode == 0
     for command in ("simulate", "gaits", "map", "report", "serve"):
         assert command in help_.stdout
+
+
+def test_pushes_act_as_in_simulate(tmp_path, capsys):
+    """`--push T:DX:DY` (repeatable) is simulate's `pushes`: the samples written are the library's
+    run with the same pushes, and the table says when each acted and the energy it added."""
+    out = tmp_path / "pushed.json"
+    assert main(["simulate", "--duration", "6", "--push", "2:0.05:-0.02", "--push", "5.99:0.01:0",
+                 "--out", str(out)]) == 0  # fmt: skip
+    text = capsys.readouterr().out
+    want = simulate(WalkerParams(), duration=6.0,
+                    pushes=[Push(2.0, 0.05, -0.02), Push(5.99, 0.01, 0.0)])  # fmt: skip
+    first, second = want.pushes
+    assert first.applied and not second.applied
+    line = next(row for row in text.splitlines() if row.startswith("push 1"))
+    assert f"t = {first.t:.4g} s" in line and f"-> {first.energy_after:.6g} J" in line
+    assert "push 2" in text and "not applied" in text
+    data = json.loads(out.read_text())
+    assert data["y"] == want.y.tolist()
