@@ -2,7 +2,7 @@
 frame rate each of 20 simultaneous sessions receives.
 
     .venv/bin/python benchmarks/bench_dashboard.py [--steps 16] [--gap 0.6] [--sessions 20]
-        [--seconds 5] [--latency-only]
+        [--seconds 5] [--latency-only] [--cases playing,paused]
 
 Starts `walker serve` on a free loopback port in a subprocess. Latency: headless Debian
 Chromium (software WebGL), a 1440 x 900 page, the stiffness slider focused and stepped with the
@@ -218,13 +218,21 @@ def main() -> None:
     ap.add_argument("--sessions", type=int, default=20)
     ap.add_argument("--seconds", type=float, default=5.0)
     ap.add_argument("--latency-only", action="store_true", help="skip the frame-rate part")
+    ap.add_argument(
+        "--cases",
+        default="playing,paused",
+        help="latency cases to run, comma-separated: playing, paused (default both)",
+    )
     args = ap.parse_args()
     print(f"cores: {os.cpu_count()}; load average at start: {os.getloadavg()[0]:.2f}")
     port = free_port()
     proc = start_server(port)
     try:
         base = f"http://127.0.0.1:{port}"
+        cases = {c.strip() for c in args.cases.split(",")}
         for playing, target in ((True, 250.0), (False, 120.0)):
+            if ("playing" if playing else "paused") not in cases:
+                continue
             lat, timings = bench_latency(base, args.steps, playing, args.gap)
             _report("3D playing" if playing else "3D paused ", lat, timings, target)
         print(f"load average after the latency part: {os.getloadavg()[0]:.2f}")

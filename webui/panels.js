@@ -67,7 +67,9 @@ export class Panels {
     this.waiting = new Set(); // keys whose latest figure is not drawn yet
     this.idleHandle = 0;
     this.allDone = null; // resolves when nothing waits
-    this.observer = new IntersectionObserver((entries) => this._seen(entries), { rootMargin: "40px" });
+    // on screen = some of the plot inside the viewport (no margin: a panel just below the fold,
+    // Figures 5, 6 and 8 at 1440 x 900, is drawn when idle, not before `rendered` advances)
+    this.observer = new IntersectionObserver((entries) => this._seen(entries));
     this.resizer = new ResizeObserver((entries) => this._resized(entries));
     for (const key of FIGURES) {
       const el = document.getElementById(key);

@@ -166,6 +166,12 @@ def coil_segments(foot: np.ndarray, mass: np.ndarray, rest_length: float) -> np.
     return segs
 
 
+def ground_key(traj) -> tuple:
+    """What the static part of the scene (grid, terrain, ground profile) depends on."""
+    x_max = float(np.nanmax(traj.x)) if len(traj.x) else 1.0
+    return (getattr(traj, "ground", None), max(20.0, math.ceil(x_max + 12.0)))
+
+
 class WalkerDrawing:
     """The walker's scene nodes on one viser scene API (`client.scene` or `server.scene`).
 
@@ -174,24 +180,10 @@ class WalkerDrawing:
     the outcome label when the walker fell."""
 
     def __init__(self, scene, traj) -> None:
-        self.traj = traj
-        p = traj.params
-        self.rest_length = p.rest_length
-        self.swing_offset = (
-            np.array(
-                [
-                    math.cos(math.radians(p.touchdown_angle)),
-                    0.0,
-                    -math.sin(math.radians(p.touchdown_angle)),
-                ]
-            )
-            * p.rest_length
-        )
-        self.t_end = float(traj.t[-1]) if len(traj.t) else 0.0
-        self.dt = traj.sample_dt
-        x_max = float(np.nanmax(traj.x)) if len(traj.x) else 1.0
+        self.scene = scene
         self.world = scene.add_frame("/world", show_axes=False)
-        width = max(20.0, math.ceil(x_max + 12.0))
+        self.ground_key = ground_key(traj)
+        width = self.ground_key[1]
         lowest = add_terrain(scene, traj, -5.0, width - 5.0)
         scene.add_grid(
             "/world/ground",
@@ -248,10 +240,34 @@ class WalkerDrawing:
         self.takeoff_marker = scene.add_icosphere(
             "/world/takeoff", radius=0.05, color=TAKEOFF_RGB, visible=False, **NO_SHADOW
         )
+        self._visible: dict[object, bool] = {}
         self.outcome = None
+        self._take(traj)
+
+    def _take(self, traj) -> None:
+        """Make traj the run drawn: its parameters, events and outcome label."""
+        self.traj = traj
+        p = traj.params
+        self.rest_length = p.rest_length
+        self.swing_offset = (
+            np.array(
+                [
+                    math.cos(math.radians(p.touchdown_angle)),
+                    0.0,
+                    -math.sin(math.radians(p.touchdown_angle)),
+                ]
+            )
+            * p.rest_length
+        )
+        self.t_end = float(traj.t[-1]) if len(traj.t) else 0.0
+        self.dt = traj.sample_dt
+        if self.outcome is not None:
+            self.outcome.remove()
+            self._visible.pop(id(self.outcome), None)
+            self.outcome = None
         if traj.status != "completed":
             m = traj.metrics
-            self.outcome = scene.add_label(
+            self.outcome = self.scene.add_label(
                 "/world/outcome",
                 f"{traj.status} at t = {m.end_time:.2f} s after {m.steps} steps",
                 position=(float(traj.x[-1]), 0.0, float(traj.y[-1]) + 0.35),
@@ -259,9 +275,17 @@ class WalkerDrawing:
                 font_screen_scale=1.3,
             )
         self.event_t = np.array([e.t for e in traj.events])
-        self._visible: dict[object, bool] = {}
         self._frame = 0
         self._trail_drawn = -math.inf
+
+    def reload(self, traj) -> bool:
+        """Show traj with the nodes already in the scene (a slider step: only the moving parts
+        change, so the browser updates a few nodes instead of rebuilding its scene). False if
+        its ground or grid differ: the caller rebuilds the scene."""
+        if ground_key(traj) != self.ground_key:
+            return False
+        self._take(traj)
+        return True
 
     @staticmethod
     def _draw_ground_profile(scene, traj, width: float) -> None:
@@ -401,7 +425,7 @@ class Session:
 
     def attach(self, client) -> None:
         with self.lock:
-            self.client = client
+            self.client, self.drawing = client, None  # a new viewer: its scene from scratch
             self._rebuild()
         self.on_change()
 
@@ -414,8 +438,9 @@ class Session:
         if self.client is None or self.traj is None:
             return
         with self.client.atomic():
-            self.client.scene.reset()
-            self.drawing = WalkerDrawing(self.client.scene, self.traj)
+            if self.drawing is None or not self.drawing.reload(self.traj):
+                self.client.scene.reset()
+                self.drawing = WalkerDrawing(self.client.scene, self.traj)
             self.drawing.draw(self.t)
 
     def control(self, msg: dict) -> None:
