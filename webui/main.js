@@ -5,7 +5,7 @@ import { ApiError, clearMessage, requestJSON, showMessage } from "./api.js";
 import { GaitBranches } from "./branches.js";
 import { Controls, paramsFromURL, writeURL } from "./controls.js";
 import { Options } from "./options.js";
-import { Panels } from "./panels.js";
+import { FIGURES, Panels } from "./panels.js";
 import { PushControl, pushReadout } from "./push.js";
 import { Session, newSessionId } from "./session.js";
 import { StabilityMap } from "./stability.js";
@@ -15,6 +15,7 @@ const SAMPLE_DT = 0.005; // s, the run behind the scene and the panels
 const SLIDER_DEBOUNCE_MS = 15;
 const GAITS_DEBOUNCE_MS = 250;
 const ROBUSTNESS_DEBOUNCE_MS = 300;
+const SETTLE_MS = 1000; // a slider is "settled" this long after its last step: panels interactive
 const ROBUSTNESS_EXPERIMENTS = ["step_down", "push_forward", "push_backward"];
 
 // Exposed for the browser tests and for curious students (read-only use).
@@ -28,6 +29,8 @@ let inflight = null, gaitsInflight = null, timer = null, gaitsTimer = null;
 let robustnessInflight = null, robustnessTimer = null;
 let controls, panels, session, map, viewer, options, pushes;
 let dragging = false; // a slider's thumb is held down
+let settleTimer = 0, lastSlide = -Infinity; // the slider's live phase (see settle())
+let pendingURL = null; // parameters a slider step puts into the URL once its panels are drawn
 let branches; // the gait-branches panel
 const SLIDER_KEYS = new Set(["ArrowLeft", "ArrowRight", "ArrowUp", "ArrowDown", "PageUp", "PageDown", "Home", "End"]);
 
@@ -49,6 +52,35 @@ function simulateBody(p) {
   const pushed = pushes.request();
   if (pushed) body.pushes = pushed;
   return body;
+}
+
+// history.replaceState costs ~9 ms in Chromium: a slider step writes the URL after its panels
+// are drawn, not before its request
+function flushURL() {
+  if (pendingURL) { writeURL(pendingURL); pendingURL = null; }
+}
+
+// While a slider moves, the panels are drawn without their interactive layers and the
+// robustness readout (seconds of server CPU) waits; SETTLE_MS after the last step, or as soon
+// as the pointer enters a panel, the panels become interactive again.
+function sliding() {
+  lastSlide = performance.now();
+  // the gaits and robustness of the previous step are obsolete: drawing Figure 7 with them
+  // when the new step's answer arrives would only delay it
+  clearTimeout(gaitsTimer);
+  if (gaitsInflight) gaitsInflight.abort();
+  clearTimeout(robustnessTimer);
+  if (robustnessInflight) robustnessInflight.abort();
+  panels.setLive(true);
+  clearTimeout(settleTimer);
+  settleTimer = setTimeout(settle, SETTLE_MS);
+}
+
+function settle() {
+  clearTimeout(settleTimer);
+  settleTimer = 0;
+  lastSlide = -Infinity;
+  panels.setLive(false);
 }
 
 function schedule(delay) {
@@ -105,12 +137,13 @@ async function runFigures() {
     state.timing = { request_ms: t1 - t0, render_ms: performance.now() - t1 };
     state.rendered = seq;
     document.body.dataset.rendered = String(seq);
+    flushURL();
     drawing.all.then(() => { if (seq > state.renderedAll && seq === state.applied) state.renderedAll = seq; });
     clearTimeout(gaitsTimer);
     gaitsTimer = setTimeout(() => runGaits(params, seq), GAITS_DEBOUNCE_MS);
   } catch (err) {
     fail(err);
-    if (!(err && err.name === "AbortError")) viewer.release("slider");
+    if (!(err && err.name === "AbortError")) { viewer.release("slider"); flushURL(); }
   } finally {
     if (inflight === controller) inflight = null;
     releaseViewer();
@@ -223,7 +256,9 @@ function scheduleRobustness(params, seq, res) {
   const index = at && (at.kind || "walking") === "walking" && at.stable ? conv.gait_index : 0;
   el.textContent = "robustness: -";
   el.setAttribute("aria-busy", "true");
-  robustnessTimer = setTimeout(() => runRobustness(params, seq, index), ROBUSTNESS_DEBOUNCE_MS);
+  // not while the slider moves: its server CPU would slow the next step's answer
+  const wait = Math.max(ROBUSTNESS_DEBOUNCE_MS, lastSlide + SETTLE_MS - performance.now());
+  robustnessTimer = setTimeout(() => runRobustness(params, seq, index), wait);
 }
 
 async function runRobustness(params, seq, index) {
@@ -338,7 +373,8 @@ async function main() {
   branches = new GaitBranches({ onPick: (p) => controls.set(p, "branches"), onError: showMessage });
   controls = new Controls($("sliders"), defaults.fields, (params, source) => {
     pushes.clear(); // a new run: its pushes start again
-    writeURL(params);
+    if (source === "slider") { pendingURL = params; sliding(); }
+    else { pendingURL = null; writeURL(params); }
     map.setParams(params);
     branches.setParams(params);
     schedule(source === "slider" ? SLIDER_DEBOUNCE_MS : 0);
@@ -366,6 +402,7 @@ async function main() {
   bindProjector();
   bindPlayback();
   bindViewerHold();
+  for (const key of FIGURES) $(key)?.addEventListener("pointerenter", () => { if (settleTimer) settle(); });
   paceFrames();
   const optionProblems = options.fromURL();
   controls.setRange("energy", options.energyRange());

@@ -9,6 +9,10 @@ const CONFIG = {
   modeBarButtonsToRemove: ["lasso2d", "select2d"],
 };
 const PROJECTOR = { font: 17, line: 1.9, marker: 1.5 };
+// While a slider moves the panels are drawn "live": Plotly's staticPlot (the same picture
+// without the drag and hover layers, about 15 ms less for Figure 3's three subplots); they are
+// drawn interactive again once the slider settles (Panels.setLive(false)).
+const LIVE_CONFIG = { staticPlot: true };
 
 /** The title of a figure, split into its name and the outcome note "(fell at t = ...)". */
 export function splitTitle(text) {
@@ -63,6 +67,8 @@ export class Panels {
     this.bound = new Set();
     this.marks = {};
     this.projector = false;
+    this.live = false; // a slider is moving: draw without the interactive layers
+    this.drawnLive = new Set(); // keys last drawn live (drawn again when the slider settles)
     this.visible = new Set();
     this.waiting = new Set(); // keys whose latest figure is not drawn yet
     this.idleHandle = 0;
@@ -111,6 +117,19 @@ export class Panels {
     await this._draw(key);
   }
 
+  /** Live (a slider moves): panels are drawn static. Leaving it draws every panel drawn live
+   *  again, interactive (hover, zoom, click to seek): the panels on screen at once, the rest
+   *  when idle. */
+  setLive(on) {
+    if (this.live === on) return;
+    this.live = on;
+    if (on) return;
+    for (const key of this.drawnLive) this.waiting.add(key);
+    for (const key of FIGURES) if (this.visible.has(key) && this.waiting.has(key)) this._draw(key);
+    if (this.allDone && !this.idleHandle) this.idleHandle = requestIdleCallback(this._step, { timeout: 500 });
+    this._drainWhenIdle();
+  }
+
   setProjector(on) {
     if (this.projector === on) return;
     this.projector = on;
@@ -136,7 +155,9 @@ export class Panels {
       }
     }
     const shown = dashboardFigure(fig, this.projector);
-    const config = { ...CONFIG, toImageButtonOptions: { format: "png", filename: `walker-${key}`, scale: 2 } };
+    const config = this.live ? { ...CONFIG, ...LIVE_CONFIG }
+      : { ...CONFIG, toImageButtonOptions: { format: "png", filename: `walker-${key}`, scale: 2 } };
+    if (this.live) this.drawnLive.add(key); else this.drawnLive.delete(key);
     await Plotly.react(el, shown.data, shown.layout, config);
     this.drawn[key] = fig;
     if (!this.bound.has(key)) {
@@ -148,24 +169,27 @@ export class Panels {
     this._place(key, this._index());
   }
 
-  /** Draw the waiting panels one per idle period; resolves when none waits. */
+  /** Draw the waiting panels one per idle period; resolves when none waits. While live (a
+   *  slider moves) the panels off screen wait until it settles: drawing one (15-30 ms) when
+   *  the next step's answer arrives would delay the panels on screen. */
   _drainWhenIdle() {
     if (!this.waiting.size) return Promise.resolve();
     if (!this.allDone) {
       this.allDone = new Promise((resolve) => { this._resolveAll = resolve; });
-      const step = async () => {
+      this._step = async () => {
+        this.idleHandle = 0;
+        if (this.live) return; // setLive(false) calls _step again
         const key = FIGURES.find((k) => this.waiting.has(k));
         if (key) await this._draw(key);
         if (this.waiting.size) {
-          this.idleHandle = requestIdleCallback(step, { timeout: 500 });
+          this.idleHandle = requestIdleCallback(this._step, { timeout: 500 });
         } else {
-          this.idleHandle = 0;
           const done = this._resolveAll;
           this.allDone = null;
           done();
         }
       };
-      this.idleHandle = requestIdleCallback(step, { timeout: 500 });
+      this.idleHandle = requestIdleCallback(this._step, { timeout: 500 });
     }
     return this.allDone;
   }
