@@ -36,7 +36,7 @@ export function dashboardFigure(fig, projector) {
   // Tick labels may overflow the plot's div (the card clips them): Plotly's default for linear
   // axes ("hide past div") measures every label on every redraw, a third of a panel's draw time.
   for (const key of Object.keys(layout)) {
-    if (/^[xy]axis\d*$/.test(key)) layout[key] = { ticklabeloverflow: "allow", ...layout[key] };
+    if (/^[xy]axis\d*$/.test(key)) layout[key] = { ticklabeloverflow: "allow", type: "linear", ...layout[key] };
   }
   let data = fig.data;
   if (projector) {
