@@ -23,7 +23,7 @@ const ROBUSTNESS_EXPERIMENTS = ["step_down", "push_forward", "push_backward"];
 // whose every panel is drawn (the ones off screen follow when the page is idle).
 const state = (window.walkerDashboard = {
   sid: newSessionId(), seq: 0, applied: -1, rendered: 0, renderedAll: 0, result: null, gaits: null,
-  t: 0, playing: true,
+  t: 0, playing: true, settleMs: SETTLE_MS,
 });
 let inflight = null, gaitsInflight = null, timer = null, gaitsTimer = null;
 let robustnessInflight = null, robustnessTimer = null;
@@ -73,7 +73,7 @@ function sliding() {
   if (robustnessInflight) robustnessInflight.abort();
   panels.setLive(true);
   clearTimeout(settleTimer);
-  settleTimer = setTimeout(settle, SETTLE_MS);
+  settleTimer = setTimeout(settle, state.settleMs);
 }
 
 function settle() {
@@ -257,7 +257,7 @@ function scheduleRobustness(params, seq, res) {
   el.textContent = "robustness: -";
   el.setAttribute("aria-busy", "true");
   // not while the slider moves: its server CPU would slow the next step's answer
-  const wait = Math.max(ROBUSTNESS_DEBOUNCE_MS, lastSlide + SETTLE_MS - performance.now());
+  const wait = Math.max(ROBUSTNESS_DEBOUNCE_MS, lastSlide + state.settleMs - performance.now());
   robustnessTimer = setTimeout(() => runRobustness(params, seq, index), wait);
 }
 

@@ -1,0 +1,111 @@
+"""The panels while a slider moves ("live", issue 12's latency): drawn with Plotly's staticPlot
+(no drag and hover layers) from the step's own answer, then drawn interactive again once the
+slider settles, with the same picture; the panels off screen and the robustness readout follow
+once it settles. Headless Debian Chromium against a real server (tests/conftest.py)."""
+
+from __future__ import annotations
+
+import pytest
+
+from .dashboard_browser import chromium_missing
+from .test_dashboard_browser import Tab
+
+pytest.importorskip("playwright.sync_api")
+pytestmark = pytest.mark.skipif(
+    chromium_missing(), reason="Debian chromium missing: apt-get install chromium"
+)
+
+ON_SCREEN = ("fig3", "fig4", "fig7")
+
+# What a panel shows: every trace's line and marker geometry, tick labels, legend entries, axis
+# ranges, and whether Plotly drew it static (no drag layer) or interactive.
+_PICTURE = """(key) => {
+  const el = document.getElementById(key);
+  const attrs = (sel, ...names) => [...el.querySelectorAll(sel)].map(
+    (n) => names.map((a) => n.getAttribute(a)).join(" "));
+  const fl = el._fullLayout;
+  return {
+    lines: attrs(".scatterlayer path.js-line", "d", "style").map(
+      (s) => s.replace(/vector-effect: [^;]*;/, "")),
+    points: attrs(".scatterlayer path.point", "transform", "d"),
+    ticks: [...el.querySelectorAll(".xtick text, .ytick text")].map((t) => t.textContent),
+    legend: [...el.querySelectorAll(".legendtext")].map((t) => t.textContent),
+    ranges: Object.keys(fl).filter((k) => /^[xy]axis\\d*$/.test(k)).map((k) => [k, fl[k].range]),
+    static: !!el._context.staticPlot,
+    drag: el.querySelectorAll(".draglayer .drag").length,
+  };
+}"""
+
+# True if every trace of the panel holds the arrays of the latest answer (walkerDashboard.result).
+_SHOWS_ANSWER = """(key) => {
+  const el = document.getElementById(key), fig = walkerDashboard.result.figures[key];
+  const same = (a, b) => a.length === b.length && a.every((v, i) => v === b[i]);
+  return el.data.length === fig.data.length && fig.data.every(
+    (tr, i) => same(Array.from(el.data[i].x), tr.x) && same(Array.from(el.data[i].y), tr.y));
+}"""
+
+
+def _step(tab: Tab) -> int:
+    """One arrow-key step of the stiffness slider; waits until rendered advances to it."""
+    page = tab.page
+    page.focus("#stiffness-range")
+    before = int(tab.js("walkerDashboard.seq"))
+    page.keyboard.press("ArrowRight")
+    page.wait_for_function(f"() => walkerDashboard.seq > {before}", timeout=20_000)
+    seq = int(tab.js("walkerDashboard.seq"))
+    page.wait_for_function(f"() => walkerDashboard.rendered >= {seq}", timeout=30_000)
+    return seq
+
+
+@pytest.fixture
+def tab(browser, base_url):
+    t = Tab(browser, base_url)
+    yield t
+    t.close()
+
+
+def test_a_step_draws_its_answer_live_then_the_same_picture_interactive(tab):
+    page = tab.page
+    before = {key: page.evaluate(_PICTURE, key) for key in ON_SCREEN}
+    assert not any(p["static"] for p in before.values())  # the page loads interactive
+    tab.js("walkerDashboard.settleMs = 600000")  # settled by the pointer only (however slow)
+    seq = _step(tab)
+    assert tab.js("walkerDashboard.result.seq") == seq
+    shown = float(tab.js("document.getElementById('stiffness-range').value"))  # kN/m
+    assert shown > 10.0
+    assert tab.js("walkerDashboard.result.params.stiffness") == pytest.approx(1000 * shown)
+    live = {key: page.evaluate(_PICTURE, key) for key in ("fig3", "fig4")}
+    for key, picture in live.items():
+        assert picture["static"] and picture["drag"] == 0, key  # drawn live
+        assert page.evaluate(_SHOWS_ANSWER, key), f"{key} does not show the step's answer"
+        assert picture["lines"] != before[key]["lines"], f"{key} still shows the old run"
+    # the pointer on a panel: the slider has settled, every panel is interactive again
+    page.hover("#fig4")
+    page.wait_for_function(
+        "() => ['fig3', 'fig4', 'fig7'].every((k) => !document.getElementById(k)._context"
+        ".staticPlot)",
+        timeout=20_000,
+    )
+    for key, picture in live.items():
+        settled = page.evaluate(_PICTURE, key)
+        assert settled["drag"] > 0, key
+        for part in ("lines", "points", "ticks", "legend", "ranges"):
+            assert settled[part] == picture[part], f"{key}: the live {part} differ from Plotly's"
+        assert page.evaluate(_SHOWS_ANSWER, key)
+
+
+def test_panels_off_screen_and_the_robustness_follow_once_the_slider_settles(tab):
+    page = tab.page
+    seq = _step(tab)
+    # every panel, those below the screen too, shows the step's answer (within the settle time)
+    page.wait_for_function(f"() => walkerDashboard.renderedAll >= {seq}", timeout=30_000)
+    for key in ("fig5", "fig6", "fig8"):
+        assert page.evaluate(_SHOWS_ANSWER, key), f"{key} was not drawn after the slider settled"
+    assert not page.evaluate("document.getElementById('fig5')._context.staticPlot")
+    page.wait_for_function(
+        "() => /^max step down/.test(document.getElementById('robustness').textContent)",
+        timeout=60_000,
+    )
+    assert tab.js("walkerDashboard.robustness.gait") is not None
+    assert tab.js("walkerDashboard.rendered") == seq  # nothing newer was asked for
+    assert not tab.errors, tab.errors
