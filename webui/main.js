@@ -12,7 +12,7 @@ import { StabilityMap } from "./stability.js";
 import { Viewer } from "./viewer.js";
 
 const SAMPLE_DT = 0.005; // s, the run behind the scene and the panels
-const SLIDER_DEBOUNCE_MS = 15;
+const SLIDER_DEBOUNCE_MS = 15; // while a slider's thumb is dragged
 const GAITS_DEBOUNCE_MS = 250;
 const ROBUSTNESS_DEBOUNCE_MS = 300;
 const SETTLE_MS = 1000; // a slider is "settled" this long after its last step: panels interactive
@@ -377,7 +377,8 @@ async function main() {
     else { pendingURL = null; writeURL(params); }
     map.setParams(params);
     branches.setParams(params);
-    schedule(source === "slider" ? SLIDER_DEBOUNCE_MS : 0);
+    // the debounce gathers a drag's burst of input events; a key press is one step: at once
+    schedule(source === "slider" && dragging ? SLIDER_DEBOUNCE_MS : 0);
   });
   options = new Options(defaults.presets || {}, (source) => {
     pushes.clear();
