@@ -8,7 +8,7 @@ Starts `walker serve` on a free loopback port in a subprocess. Latency: headless
 Chromium (software WebGL), a 1440 x 900 page, the stiffness slider focused and stepped with the
 arrow keys (`--steps` presses, `--gap` s apart); each step is timed in the page from the key
 event's timestamp to `walkerDashboard.rendered` advancing (the readout and the panels on screen
-drawn with the answer; debounce included), once with the 3D scene playing and once paused.
+drawn with the answer; any debounce included), once with the 3D scene playing and once paused.
 Frames: each session is a Python websocket client speaking viser's protocol through the
 same-origin relay (`/viser/ws/{id}/{token}`), with its control websocket open and a 10 s run
 loaded; it counts the scene messages it receives.
