@@ -201,3 +201,36 @@ def test_a_newer_compute_cancels_the_older_map(page):
     state = page.evaluate(f"fetch('/api/stability-maps/{job}').then((r) => r.status)")
     assert state == 404  # cancelled and forgotten by the server
     assert "of 15 cells stable (5 x 3)" in page.inner_text("#map-status")
+
+
+@pytest.mark.parametrize("page", [K20], indirect=True)
+def test_projector_mode_enlarges_the_map_and_the_branch_diagram(page):
+    """The projector toggle redraws the map and branches cards too: larger text, thicker
+    lines (as the run's panels), and back again."""
+    page.fill("#map-angles", "66:70:5")
+    page.fill("#map-stiffness", "9:11:3")  # 15 cells: computed at once
+    page.click("#map-compute")
+    page.wait_for_function("() => document.getElementById('stability-map').dataset.stage"
+                           " === 'fine'", timeout=SLOW)  # fmt: skip
+    page.fill("#branches-range", "76:78")
+    page.click("#branches-compute")
+    page.wait_for_function(
+        "() => document.getElementById('branches-plot').dataset.state === 'shown'", timeout=SLOW
+    )
+    font = "(id) => document.getElementById(id)._fullLayout.font.size"
+    width = ("() => Math.max(...document.getElementById('branches-plot').data"
+             ".filter((t) => t.line && t.line.width).map((t) => t.line.width))")  # fmt: skip
+    before = {k: page.evaluate(font, k) for k in ("stability-map", "branches-plot")}
+    line = page.evaluate(width)
+    page.get_by_label("Projector").check()
+    page.wait_for_function("() => document.getElementById('branches-plot')._fullLayout.font.size"
+                           " === 17 && document.getElementById('stability-map')._fullLayout"
+                           ".font.size === 17", timeout=10_000)  # fmt: skip
+    assert all(v < 17 for v in before.values())
+    assert page.evaluate(width) == pytest.approx(1.9 * line)
+    page.get_by_label("Projector").uncheck()
+    page.wait_for_function("() => document.getElementById('branches-plot')._fullLayout.font.size"
+                           f" === {before['branches-plot']}", timeout=10_000)  # fmt: skip
+    assert page.evaluate(font, "stability-map") == before["stability-map"]
+    assert page.evaluate(width) == pytest.approx(line)
+    assert page.errors == []

@@ -6,6 +6,7 @@
 // that parameter's slider.
 
 import { requestJSON } from "./api.js";
+import { asShown } from "./panels.js";
 
 /** The parameters a diagram can follow: label, shown unit, SI / shown, default range (shown). */
 export const AXES = {
@@ -32,6 +33,14 @@ const others = (parameter, p) => Object.keys(AXES).filter((n) => n !== parameter
 
 export class GaitBranches {
   /** onPick({name: SI value}) when a branch is clicked; onError(text). */
+  /** Draw the last diagram again as the page shows figures now (projector mode or not). */
+  redraw() {
+    if (!this.fig) return undefined;
+    const shown = asShown(this.fig);
+    return Plotly.react(this.el, shown.data, shown.layout, { responsive: true, displaylogo: false,
+      toImageButtonOptions: { format: "png", filename: this.filename, scale: 2 } });
+  }
+
   constructor({ onPick, onError }) {
     this.onPick = onPick;
     this.onError = onError;
@@ -115,8 +124,9 @@ export class GaitBranches {
       if (this.inflight !== run) return;
       // a zoom is kept while the same diagram is redrawn, not onto another parameter or range
       fig.layout.uirevision = `${req.parameter} ${req.low} ${req.high} ${this.quantity.value}`;
-      await Plotly.react(this.el, fig.data, fig.layout, { responsive: true, displaylogo: false,
-        toImageButtonOptions: { format: "png", filename: `walker-branches-${req.parameter}`, scale: 2 } });
+      this.fig = fig;
+      this.filename = `walker-branches-${req.parameter}`;
+      await this.redraw();
       if (!this.el._walkerBound) {
         this.el.on("plotly_click", (ev) => this._click(ev));
         this.el._walkerBound = true;

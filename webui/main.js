@@ -337,6 +337,8 @@ function bindProjector() {
   const apply = (on) => {
     document.body.classList.toggle("projector", on);
     panels.setProjector(on);
+    if (map) map.redraw();
+    if (branches) branches.redraw();
   };
   box.checked = new URLSearchParams(location.search).get("projector") === "1";
   apply(box.checked);

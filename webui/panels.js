@@ -38,22 +38,35 @@ export function dashboardFigure(fig, projector) {
   for (const key of Object.keys(layout)) {
     if (/^[xy]axis\d*$/.test(key)) layout[key] = { ticklabeloverflow: "allow", type: "linear", ...layout[key] };
   }
-  let data = fig.data;
-  if (projector) {
-    const scale = PROJECTOR.font / ((fig.layout.font && fig.layout.font.size) || 12);
-    layout.font = { ...(fig.layout.font || {}), size: PROJECTOR.font };
-    if (legend) layout.legend = { ...legend, font: { ...(legend.font || {}), size: PROJECTOR.font - 2 } };
-    margin.l = Math.round((margin.l || 60) * scale);
-    margin.b = Math.round((margin.b || 44) * scale);
-    margin.t = legend ? 30 : 12;
-    data = data.map((tr) => {
-      const out = { ...tr };
-      if (tr.line) out.line = { ...tr.line, width: (tr.line.width || 1.6) * PROJECTOR.line };
-      if (tr.marker && tr.marker.size) out.marker = { ...tr.marker, size: tr.marker.size * PROJECTOR.marker };
-      return out;
-    });
-  }
+  if (!projector) return { data: fig.data, layout };
+  const shown = projectorFigure({ data: fig.data, layout });
+  shown.layout.margin.t = legend ? 30 : 12;
+  return shown;
+}
+
+/** The figure in projector mode: larger text (its legend's too), margins grown to fit it,
+ *  thicker lines and larger markers. Used by every plot of the page (panels, map, branches). */
+export function projectorFigure(fig) {
+  const layout = { ...fig.layout };
+  const scale = PROJECTOR.font / ((layout.font && layout.font.size) || 12);
+  layout.font = { ...(layout.font || {}), size: PROJECTOR.font };
+  if (layout.legend) layout.legend = { ...layout.legend, font: { ...(layout.legend.font || {}), size: PROJECTOR.font - 2 } };
+  const margin = { ...(layout.margin || {}) };
+  margin.l = Math.round((margin.l || 60) * scale);
+  margin.b = Math.round((margin.b || 44) * scale);
+  layout.margin = margin;
+  const data = fig.data.map((tr) => {
+    const out = { ...tr };
+    if (tr.line) out.line = { ...tr.line, width: (tr.line.width || 1.6) * PROJECTOR.line };
+    if (tr.marker && tr.marker.size) out.marker = { ...tr.marker, size: tr.marker.size * PROJECTOR.marker };
+    return out;
+  });
   return { data, layout };
+}
+
+/** The figure as drawn on this page now: in projector mode (body.projector) `projectorFigure`. */
+export function asShown(fig) {
+  return document.body.classList.contains("projector") ? projectorFigure(fig) : fig;
 }
 
 export class Panels {

@@ -6,6 +6,7 @@
 // stiffness sliders.
 
 import { requestJSON } from "./api.js";
+import { asShown } from "./panels.js";
 
 export const COARSE_FACTOR = 4; // the first picture: at most 1/4 of the cells along each axis,
 const COARSE_CELLS = 150; // and fewer along both on a fine grid, to about this many cells
@@ -42,6 +43,17 @@ const sleep = (ms, signal) => new Promise((resolve, reject) => {
 
 export class StabilityMap {
   /** onPick({touchdown_angle, stiffness}) when a cell is clicked; onError(text). */
+  /** Draw the last map again as the page shows figures now (projector mode or not). */
+  redraw() {
+    if (this.fig) this._react(this.fig);
+  }
+
+  _react(fig) {
+    const shown = asShown(fig);
+    return Plotly.react(this.el, shown.data, shown.layout, { responsive: true, displaylogo: false,
+      toImageButtonOptions: { format: "png", filename: "walker-stability-map", scale: 2 } });
+  }
+
   constructor({ onPick, onError }) {
     this.onPick = onPick;
     this.onError = onError;
@@ -176,8 +188,8 @@ export class StabilityMap {
       throw err;
     }
     this._alive(run);
-    await Plotly.react(this.el, fig.data, fig.layout, { responsive: true, displaylogo: false,
-      toImageButtonOptions: { format: "png", filename: "walker-stability-map", scale: 2 } });
+    this.fig = fig;
+    await this._react(fig);
     if (!this.el._walkerBound) {
       this.el.on("plotly_click", (ev) => this._click(ev));
       this.el._walkerBound = true;
