@@ -484,6 +484,26 @@ def lattice_step(base: dict, name: str, values: np.ndarray) -> int:
 Runner = Callable[[Callable, list], list]
 
 
+class GridStates:
+    """The state of every cell of a grid being computed ((gait rows as bytes, searched), None
+    until a task gives one), its gait rows (k, n_cols) and the argument tuple of a cell's task."""
+
+    def __init__(self, xs: np.ndarray, ys: np.ndarray, n_cols: int):
+        self.xs, self.ys, self.n_cols = xs, ys, n_cols
+        self.state: list[list[CellState | None]] = [[None] * len(xs) for _ in ys]
+        self.gaits = [[np.zeros((0, n_cols))] * len(xs) for _ in ys]
+
+    def args(self, i: int, j: int) -> tuple:
+        return (i, j, float(self.xs[j]), float(self.ys[i]), self.state[i][j])
+
+    def store(self, results: list) -> None:
+        """Keeps the states of tasks' results [[(i, j, state), ...], ...]."""
+        for part in results:
+            for i, j, st in part:
+                self.state[i][j] = st
+                self.gaits[i][j] = np.frombuffer(st[0]).reshape(-1, self.n_cols)
+
+
 def walking_gaits_on_grid(
     base: dict, names: tuple[str, str], xs: np.ndarray, ys: np.ndarray, run: Runner,
     chunk_cells: int = 25,
@@ -492,17 +512,8 @@ def walking_gaits_on_grid(
     `names`, the others from `base`). run(task, args) applies a task function to every
     argument tuple (in any order, on any executor) and returns the results in order."""
     ny, nx = len(ys), len(xs)
-    state: list[list[CellState | None]] = [[None] * nx for _ in range(ny)]
-    gaits = [[gaits_of(None)] * nx for _ in range(ny)]  # the states' gait rows
-
-    def cell_args(i, j):
-        return (i, j, float(xs[j]), float(ys[i]), state[i][j])
-
-    def store(results):
-        for part in results:
-            for i, j, st in part:
-                state[i][j] = st
-                gaits[i][j] = gaits_of(st)
+    cells = GridStates(xs, ys, ROW_COLS)
+    state, gaits, cell_args, store = cells.state, cells.gaits, cells.args, cells.store
 
     def chunked(items):
         return [items[k : k + chunk_cells] for k in range(0, len(items), chunk_cells)]

@@ -112,18 +112,11 @@ def running_gaits_on_grid(
     `names`, the others from `base`; lists per cell, unsorted). run(task, args) applies a task
     to every argument tuple (any order, any executor) and returns the results in order."""
     ny, nx = len(ys), len(xs)
-    state: list[list[tuple[bytes, bool] | None]] = [[None] * nx for _ in range(ny)]
-
-    def cell_args(i, j):
-        return (i, j, float(xs[j]), float(ys[i]), state[i][j])
-
-    def store(results):
-        for part in results:
-            for i, j, st in part:
-                state[i][j] = st
+    cells = gg.GridStates(xs, ys, rk.N_COLS)
+    state, cell_args, store = cells.state, cells.args, cells.store
 
     def count(i, j):
-        return len(_gaits_of(state[i][j]))
+        return len(cells.gaits[i][j])
 
     def search(cells):
         todo = [cell_args(i, j) for i, j in cells]
