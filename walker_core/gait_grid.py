@@ -248,11 +248,11 @@ def sweep_line(cells: list[_Cell], along: int) -> list[_Cell]:
 CellState = tuple[bytes, bool]
 
 
-def gaits_of(state: CellState | None) -> np.ndarray:
-    """The gait rows (k, ROW_COLS) of a cell's state (read-only)."""
+def gaits_of(state: CellState | None, n_cols: int = ROW_COLS) -> np.ndarray:
+    """The gait rows (k, n_cols) of a cell's state (read-only)."""
     if state is None:
-        return np.zeros((0, ROW_COLS))
-    return np.frombuffer(state[0]).reshape(-1, ROW_COLS)
+        return np.zeros((0, n_cols))
+    return np.frombuffer(state[0]).reshape(-1, n_cols)
 
 
 @functools.lru_cache(maxsize=1 << 18)
@@ -491,7 +491,7 @@ class GridStates:
     def __init__(self, xs: np.ndarray, ys: np.ndarray, n_cols: int):
         self.xs, self.ys, self.n_cols = xs, ys, n_cols
         self.state: list[list[CellState | None]] = [[None] * len(xs) for _ in ys]
-        self.gaits = [[np.zeros((0, n_cols))] * len(xs) for _ in ys]
+        self.gaits = [[gaits_of(None, n_cols)] * len(xs) for _ in ys]
 
     def args(self, i: int, j: int) -> tuple:
         return (i, j, float(self.xs[j]), float(self.ys[i]), self.state[i][j])
@@ -501,7 +501,7 @@ class GridStates:
         for part in results:
             for i, j, st in part:
                 self.state[i][j] = st
-                self.gaits[i][j] = np.frombuffer(st[0]).reshape(-1, self.n_cols)
+                self.gaits[i][j] = gaits_of(st, self.n_cols)
 
 
 def walking_gaits_on_grid(
@@ -512,8 +512,8 @@ def walking_gaits_on_grid(
     `names`, the others from `base`). run(task, args) applies a task function to every
     argument tuple (in any order, on any executor) and returns the results in order."""
     ny, nx = len(ys), len(xs)
-    cells = GridStates(xs, ys, ROW_COLS)
-    state, gaits, cell_args, store = cells.state, cells.gaits, cells.args, cells.store
+    grid = GridStates(xs, ys, ROW_COLS)
+    state, gaits, cell_args, store = grid.state, grid.gaits, grid.args, grid.store
 
     def chunked(items):
         return [items[k : k + chunk_cells] for k in range(0, len(items), chunk_cells)]

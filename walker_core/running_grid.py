@@ -36,9 +36,7 @@ MAX_ROUNDS = 50  # of stage C (each searches only cells not searched before)
 
 
 def _gaits_of(state) -> np.ndarray:
-    if state is None:
-        return np.zeros((0, rk.N_COLS))
-    return np.frombuffer(state[0]).reshape(-1, rk.N_COLS)
+    return gg.gaits_of(state, rk.N_COLS)
 
 
 def _state(rows: list[np.ndarray], searched: bool) -> tuple[bytes, bool]:
@@ -112,11 +110,11 @@ def running_gaits_on_grid(
     `names`, the others from `base`; lists per cell, unsorted). run(task, args) applies a task
     to every argument tuple (any order, any executor) and returns the results in order."""
     ny, nx = len(ys), len(xs)
-    cells = gg.GridStates(xs, ys, rk.N_COLS)
-    state, cell_args, store = cells.state, cells.args, cells.store
+    grid = gg.GridStates(xs, ys, rk.N_COLS)
+    state, cell_args, store = grid.state, grid.args, grid.store
 
     def count(i, j):
-        return len(cells.gaits[i][j])
+        return len(grid.gaits[i][j])
 
     def search(cells):
         todo = [cell_args(i, j) for i, j in cells]

@@ -33,14 +33,6 @@ const others = (parameter, p) => Object.keys(AXES).filter((n) => n !== parameter
 
 export class GaitBranches {
   /** onPick({name: SI value}) when a branch is clicked; onError(text). */
-  /** Draw the last diagram again as the page shows figures now (projector mode or not). */
-  redraw() {
-    if (!this.fig) return undefined;
-    const shown = asShown(this.fig);
-    return Plotly.react(this.el, shown.data, shown.layout, { responsive: true, displaylogo: false,
-      toImageButtonOptions: { format: "png", filename: this.filename, scale: 2 } });
-  }
-
   constructor({ onPick, onError }) {
     this.onPick = onPick;
     this.onError = onError;
@@ -61,6 +53,14 @@ export class GaitBranches {
     this.range.addEventListener("input", () => { this.edited = true; });
     this.quantity.addEventListener("change", () => { if (this.shown) this._fetch(this.shown.request, this.shown.what); });
     $("branches-compute").addEventListener("click", () => this.compute());
+  }
+
+  /** Draw the last diagram again as the page shows figures now (projector mode or not). */
+  redraw() {
+    if (!this.fig) return undefined;
+    const shown = asShown(this.fig);
+    return Plotly.react(this.el, shown.data, shown.layout, { responsive: true, displaylogo: false,
+      toImageButtonOptions: { format: "png", filename: this.filename, scale: 2 } });
   }
 
   /** The current slider values (SI): the marker moves; the status says when the diagram is old. */

@@ -43,17 +43,6 @@ const sleep = (ms, signal) => new Promise((resolve, reject) => {
 
 export class StabilityMap {
   /** onPick({touchdown_angle, stiffness}) when a cell is clicked; onError(text). */
-  /** Draw the last map again as the page shows figures now (projector mode or not). */
-  redraw() {
-    if (this.fig) this._react(this.fig);
-  }
-
-  _react(fig) {
-    const shown = asShown(fig);
-    return Plotly.react(this.el, shown.data, shown.layout, { responsive: true, displaylogo: false,
-      toImageButtonOptions: { format: "png", filename: "walker-stability-map", scale: 2 } });
-  }
-
   constructor({ onPick, onError }) {
     this.onPick = onPick;
     this.onError = onError;
@@ -66,6 +55,17 @@ export class StabilityMap {
     this.shown = null;
     this.run = null; // the compute in progress: {key, controller, owned: Set of job ids}
     this.button.addEventListener("click", () => this.compute(this.params));
+  }
+
+  /** Draw the last map again as the page shows figures now (projector mode or not). */
+  redraw() {
+    if (this.fig) this._react(this.fig);
+  }
+
+  _react(fig) {
+    const shown = asShown(fig);
+    return Plotly.react(this.el, shown.data, shown.layout, { responsive: true, displaylogo: false,
+      toImageButtonOptions: { format: "png", filename: "walker-stability-map", scale: 2 } });
   }
 
   /** Remember the current parameters and move the marker there. */
