@@ -1,6 +1,7 @@
 // The dashboard page: sliders -> /api/figures (debounced, stale answers dropped) -> panels,
 // readout and this tab's 3D scene; playback over the session websocket; gaits and the map.
 
+import { StepAhead } from "./ahead.js";
 import { ApiError, clearMessage, requestJSON, showMessage } from "./api.js";
 import { GaitBranches } from "./branches.js";
 import { Controls, paramsFromURL, writeURL } from "./controls.js";
@@ -27,7 +28,7 @@ const state = (window.walkerDashboard = {
 });
 let inflight = null, gaitsInflight = null, timer = null, gaitsTimer = null;
 let robustnessInflight = null, robustnessTimer = null;
-let controls, panels, session, map, viewer, options, pushes;
+let controls, panels, session, map, viewer, options, pushes, ahead;
 let dragging = false; // a slider's thumb is held down
 let settleTimer = 0, lastSlide = -Infinity; // the slider's live phase (see settle())
 let pendingURL = null; // parameters a slider step puts into the URL once its panels are drawn
@@ -102,9 +103,10 @@ function bindViewerHold() {
   const sliders = $("sliders");
   sliders.addEventListener("keydown", (e) => {
     if ((e.target.type === "range" && SLIDER_KEYS.has(e.key)) || e.key === "Enter") holdViewer();
+    if (e.target.type === "range") ahead.keydown(e);
   }, true);
   sliders.addEventListener("pointerdown", (e) => {
-    if (e.target.type === "range") { dragging = true; holdViewer(); }
+    if (e.target.type === "range") { dragging = true; holdViewer(); ahead.forget(); }
   }, true);
   const up = () => { if (dragging) { dragging = false; releaseViewer(); } };
   addEventListener("pointerup", up, true);
@@ -119,28 +121,29 @@ async function runFigures() {
   const controller = (inflight = new AbortController());
   const params = controls.params();
   const t0 = performance.now();
+  let early = null; // the answer drawn ahead (see ahead.js): on screen before the request
   try {
     const body = simulateBody(params);
+    early = ahead.take(body);
+    if (early) {
+      showAnswer(seq, early.res, pressed);
+      shown(seq, params, { request_ms: 0, render_ms: performance.now() - t0, ahead: true });
+      allDrawn(seq, early.all);
+    }
+    // with the session: the run goes into this tab's 3D scene
     const res = await requestJSON(`/api/figures?session=${state.sid}&seq=${seq}&px=${panels.pixels()}`, {
       method: "POST", body, signal: controller.signal });
     const t1 = performance.now();
     if (seq < state.applied) return; // a newer answer is already shown
-    state.applied = seq;
-    state.result = res;
-    clearMessage();
-    if (state.notice) { showMessage(state.notice); state.notice = null; }
-    showReadout(res);
-    if (pressed) showPushHappen(res);
-    $("scrubber").max = res.t_end;
+    if (early) {
+      state.result = res;
+      return;
+    }
+    showAnswer(seq, res, pressed);
     const drawing = panels.render(res.figures, res.cursor);
     await drawing.visible;
-    state.timing = { request_ms: t1 - t0, render_ms: performance.now() - t1 };
-    state.rendered = seq;
-    document.body.dataset.rendered = String(seq);
-    flushURL();
-    drawing.all.then(() => { if (seq > state.renderedAll && seq === state.applied) state.renderedAll = seq; });
-    clearTimeout(gaitsTimer);
-    gaitsTimer = setTimeout(() => runGaits(params, seq), GAITS_DEBOUNCE_MS);
+    shown(seq, params, { request_ms: t1 - t0, render_ms: performance.now() - t1 });
+    allDrawn(seq, drawing.all);
   } catch (err) {
     fail(err);
     if (!(err && err.name === "AbortError")) { viewer.release("slider"); flushURL(); }
@@ -148,6 +151,33 @@ async function runFigures() {
     if (inflight === controller) inflight = null;
     releaseViewer();
   }
+}
+
+/** The answer of step seq becomes the page's: the readout now, the panels by the caller. */
+function showAnswer(seq, res, pressed) {
+  state.applied = seq;
+  state.result = res;
+  clearMessage();
+  if (state.notice) { showMessage(state.notice); state.notice = null; }
+  showReadout(res);
+  if (pressed) showPushHappen(res);
+  $("scrubber").max = res.t_end;
+}
+
+function allDrawn(seq, all) {
+  all.then(() => { if (seq > state.renderedAll && seq === state.applied) state.renderedAll = seq; });
+}
+
+/** Step seq's readout and panels on screen are drawn: `rendered` advances; then its gaits, and
+ *  the next step drawn ahead. */
+function shown(seq, params, timing) {
+  state.timing = timing;
+  state.rendered = seq;
+  document.body.dataset.rendered = String(seq);
+  flushURL();
+  clearTimeout(gaitsTimer);
+  gaitsTimer = setTimeout(() => runGaits(params, seq), GAITS_DEBOUNCE_MS);
+  ahead.plan(params);
 }
 
 // The scene keeps its playback time when the pushed run is loaded; if the animation already
@@ -375,13 +405,23 @@ async function main() {
   branches = new GaitBranches({ onPick: (p) => controls.set(p, "branches"), onError: showMessage });
   controls = new Controls($("sliders"), defaults.fields, (params, source) => {
     pushes.clear(); // a new run: its pushes start again
+    if (source !== "slider") ahead.forget();
     if (source === "slider") { pendingURL = params; sliding(); }
     else { pendingURL = null; writeURL(params); }
     map.setParams(params);
     branches.setParams(params);
-    // the debounce gathers a drag's burst of input events; a key press is one step: at once
-    schedule(source === "slider" && dragging ? SLIDER_DEBOUNCE_MS : 0);
+    // the debounce gathers a drag's burst of input events; a key press is one step: at once,
+    // in its own event (a step drawn ahead is then on screen before the page does anything else)
+    if (source === "slider" && !dragging) {
+      clearTimeout(timer);
+      timer = null;
+      runFigures();
+    } else {
+      schedule(source === "slider" ? SLIDER_DEBOUNCE_MS : 0);
+    }
   });
+  ahead = new StepAhead({ panels, controls, body: simulateBody, path: () => `/api/figures?px=${panels.pixels()}` });
+  state.ahead = ahead;
   options = new Options(defaults.presets || {}, (source) => {
     pushes.clear();
     options.writeURL();

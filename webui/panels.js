@@ -36,7 +36,8 @@ export function dashboardFigure(fig, projector) {
   // Tick labels may overflow the plot's div (the card clips them): Plotly's default for linear
   // axes ("hide past div") measures every label on every redraw, a third of a panel's draw time.
   for (const key of Object.keys(layout)) {
-    if (/^[xy]axis\d*$/.test(key)) layout[key] = { ticklabeloverflow: "allow", type: "linear", ...layout[key] };
+    // and horizontal tick labels: "auto" angles measure every label to look for overlaps
+    if (/^[xy]axis\d*$/.test(key)) layout[key] = { ticklabeloverflow: "allow", type: "linear", tickangle: 0, ...layout[key] };
   }
   if (!projector) return { data: fig.data, layout };
   const shown = projectorFigure({ data: fig.data, layout });
@@ -77,8 +78,13 @@ export class Panels {
     this.drawn = {}; // key -> the figure object last drawn
     this.cursor = null; // {t, x, y, dy} arrays of the run
     this.lastIndex = -1;
-    this.bound = new Set();
-    this.marks = {};
+    this.bound = new WeakSet(); // plot divs with our Plotly event handlers
+    this.marks = new WeakMap(); // plot div -> its cursor marks
+    this.configs = new WeakMap(); // plot div -> the name of the Plotly config it was drawn with
+    // The next step drawn ahead (see prepare): key -> a hidden plot div over the panel's, drawn
+    // with the figure a predicted step will show; swapIn() shows them at once.
+    this.spares = {};
+    this.ready = null; // {token, figures, cursor, keys}: what the spare divs hold
     this.projector = false;
     this.live = false; // a slider is moving: draw without the interactive layers
     this.drawnLive = new Set(); // keys last drawn live (drawn again when the slider settles)
@@ -111,6 +117,7 @@ export class Panels {
   /** Draw every figure: resolves {visible, all}: two promises, the panels on screen drawn
    *  and every panel drawn. (Plotly.react keeps zoom thanks to uirevision.) */
   render(figures, cursor) {
+    this.ready = null;
     this.cursor = cursor;
     this.lastIndex = -1;
     for (const key of FIGURES) {
@@ -146,6 +153,7 @@ export class Panels {
   setProjector(on) {
     if (this.projector === on) return;
     this.projector = on;
+    this.ready = null;
     for (const key of Object.keys(this.figures)) this.waiting.add(key);
     for (const key of FIGURES) if (this.visible.has(key) && this.waiting.has(key)) this._draw(key);
     this._drainWhenIdle();
@@ -156,30 +164,134 @@ export class Panels {
     this.waiting.delete(key);
     const el = document.getElementById(key);
     const fig = this.figures[key];
+    this._title(key, fig);
+    if (this.live) this.drawnLive.add(key); else this.drawnLive.delete(key);
+    await this._plot(el, key, fig, this.live);
+    this.drawn[key] = fig;
+    this._bind(el, key);
+    this._place(key, this._index());
+  }
+
+  /** The card's heading: the figure's name, and its outcome note in red. */
+  _title(key, fig) {
     const [name, note] = splitTitle(fig.layout.title && fig.layout.title.text);
     const title = document.getElementById(`${key}-title`);
-    if (title) {
-      title.textContent = name;
-      if (note) {
-        const span = document.createElement("span");
-        span.className = "note";
-        span.textContent = ` ${note}`;
-        title.appendChild(span);
+    if (!title) return;
+    title.textContent = name;
+    if (note) {
+      const span = document.createElement("span");
+      span.className = "note";
+      span.textContent = ` ${note}`;
+      title.appendChild(span);
+    }
+  }
+
+  /** Plotly.react into a plot div; the config goes along only when it changes (Plotly then
+   *  plots anew): comparing it costs about 3 ms a panel. */
+  _plot(el, key, fig, live) {
+    const shown = dashboardFigure(fig, this.projector);
+    const name = live ? "live" : "interactive";
+    if (this.configs.get(el) === name) return Plotly.react(el, shown.data, shown.layout);
+    this.configs.set(el, name);
+    const config = live ? { ...CONFIG, ...LIVE_CONFIG }
+      : { ...CONFIG, toImageButtonOptions: { format: "png", filename: `walker-${key}`, scale: 2 } };
+    return Plotly.react(el, shown.data, shown.layout, config);
+  }
+
+  _bind(el, key) {
+    if (this.bound.has(el)) return;
+    el.on("plotly_click", (ev) => this._click(key, ev));
+    el.on("plotly_relayout", () => this._place(key, this._index()));
+    el.on("plotly_afterplot", () => { if (el.id === key) this._place(key, this._index()); });
+    this.bound.add(el);
+  }
+
+  /** Draw, ahead of a step the user is likely to take next, what it will show: the panels on
+   *  screen into hidden plot divs of the same size (live, as a moving slider draws them).
+   *  Resolves true when they are ready for swapIn(token); false if superseded (a render, a
+   *  newer prepare, the projector) or nothing is on screen. */
+  async prepare(token, figures, cursor) {
+    const keys = FIGURES.filter((k) => this.visible.has(k) && figures[k] && document.getElementById(k));
+    const job = (this.ready = { token, figures, cursor, keys, done: false });
+    if (!keys.length) return false;
+    for (const key of keys) {
+      // when idle, or soon: a playing 3D view leaves the page hardly an idle moment
+      await new Promise((resolve) => requestIdleCallback(resolve, { timeout: 50 }));
+      if (this.ready !== job) return false;
+      const front = document.getElementById(key);
+      const spare = this._spare(key, front);
+      if (!spare) { this.ready = null; return false; }
+      await this._plot(spare, key, figures[key], true);
+      if (this.ready !== job) return false;
+    }
+    job.done = true;
+    return true;
+  }
+
+  /** The hidden plot div over a panel's, sized as the panel's (null if the panel is hidden). */
+  _spare(key, front) {
+    let spare = this.spares[key];
+    if (!spare || !spare.isConnected) {
+      spare = this.spares[key] = document.createElement("div");
+      spare.className = "plot spare";
+      spare.id = `${key}-ahead`;
+      spare.setAttribute("aria-hidden", "true");
+      front.parentNode.appendChild(spare);
+    }
+    const { width: w, height: h } = front.getBoundingClientRect();
+    if (!w || !h) return null;
+    Object.assign(spare.style, { left: `${front.offsetLeft}px`, top: `${front.offsetTop}px`,
+                                 width: `${w}px`, height: `${h}px` });
+    if (spare._fullLayout && (Math.abs(spare._fullLayout.width - w) >= 1 || Math.abs(spare._fullLayout.height - h) >= 1)) {
+      Plotly.purge(spare); // drawn at another size: plot it anew at this one
+      this.configs.delete(spare);
+    }
+    return spare;
+  }
+
+  /** Show the panels prepare(token) drew, at once: each spare div takes its panel's place (and
+   *  id), the panel's div becomes the spare. Returns {all}: a promise that resolves when the
+   *  panels off screen are drawn too; null (nothing changed) unless all are ready. */
+  swapIn(token) {
+    const job = this.ready;
+    if (!job || !job.done || job.token !== token) return null;
+    for (const key of job.keys) {
+      const front = document.getElementById(key), spare = this.spares[key];
+      if (!front || !spare || !spare._fullLayout || front.offsetWidth !== spare.offsetWidth
+          || front.offsetHeight !== spare.offsetHeight) {
+        this.ready = null;
+        return null;
       }
     }
-    const shown = dashboardFigure(fig, this.projector);
-    const config = this.live ? { ...CONFIG, ...LIVE_CONFIG }
-      : { ...CONFIG, toImageButtonOptions: { format: "png", filename: `walker-${key}`, scale: 2 } };
-    if (this.live) this.drawnLive.add(key); else this.drawnLive.delete(key);
-    await Plotly.react(el, shown.data, shown.layout, config);
-    this.drawn[key] = fig;
-    if (!this.bound.has(key)) {
-      el.on("plotly_click", (ev) => this._click(key, ev));
-      el.on("plotly_relayout", () => this._place(key, this._index()));
-      el.on("plotly_afterplot", () => this._place(key, this._index()));
-      this.bound.add(key);
+    this.ready = null;
+    this.cursor = job.cursor;
+    this.lastIndex = -1;
+    for (const key of FIGURES) {
+      if (!job.figures[key]) continue;
+      this.figures[key] = job.figures[key];
+      this.waiting.add(key);
     }
-    this._place(key, this._index());
+    for (const key of job.keys) {
+      const front = document.getElementById(key), spare = this.spares[key];
+      for (const prop of ["left", "top", "width", "height"]) spare.style.removeProperty(prop);
+      spare.className = front.className;
+      spare.removeAttribute("aria-hidden");
+      front.id = `${key}-ahead`;
+      spare.id = key;
+      front.replaceWith(spare);
+      front.className = "plot spare";
+      front.setAttribute("aria-hidden", "true");
+      spare.parentNode.appendChild(front);
+      this.spares[key] = front;
+      for (const obs of [this.observer, this.resizer]) { obs.unobserve(front); obs.observe(spare); }
+      this.waiting.delete(key);
+      this.drawnLive.add(key);
+      this.drawn[key] = job.figures[key];
+      this._title(key, job.figures[key]);
+      this._bind(spare, key);
+      this._place(key, this._index());
+    }
+    return { all: this._drainWhenIdle() };
   }
 
   /** Draw the waiting panels one per idle period; resolves when none waits. While live (a
@@ -226,6 +338,7 @@ export class Panels {
       if (!this.drawn[el.id] || !el._fullLayout) continue;
       const { width, height } = e.contentRect;
       if (Math.abs(width - el._fullLayout.width) < 1 && Math.abs(height - el._fullLayout.height) < 1) continue;
+      this.ready = null; // drawn ahead at the old size
       Plotly.Plots.resize(el);
     }
   }
@@ -241,8 +354,8 @@ export class Panels {
   /** The cursor marks of a panel: DOM overlays (moving them costs no Plotly redraw). */
   _marks(key, n) {
     const el = document.getElementById(key);
-    let marks = this.marks[key];
-    if (!marks || marks.length !== n || !marks[0].isConnected) {
+    let marks = this.marks.get(el);
+    if (!marks || marks.length !== n || !marks.every((m) => m.parentNode === el)) {
       for (const m of marks || []) m.remove();
       marks = [];
       for (let k = 0; k < n; k++) {
@@ -251,7 +364,7 @@ export class Panels {
         el.appendChild(m);
         marks.push(m);
       }
-      this.marks[key] = marks;
+      this.marks.set(el, marks);
     }
     return marks;
   }
