@@ -2,13 +2,16 @@
 frame rate each of 20 simultaneous sessions receives.
 
     .venv/bin/python benchmarks/bench_dashboard.py [--steps 16] [--gap 0.6] [--sessions 20]
-        [--seconds 5] [--latency-only] [--cases playing,paused]
+        [--seconds 5] [--latency-only] [--cases playing,paused] [--ahead on,off]
 
 Starts `walker serve` on a free loopback port in a subprocess. Latency: headless Debian
 Chromium (software WebGL), a 1440 x 900 page, the stiffness slider focused and stepped with the
 arrow keys (`--steps` presses, `--gap` s apart); each step is timed in the page from the key
 event's timestamp to `walkerDashboard.rendered` advancing (the readout and the panels on screen
-drawn with the answer; any debounce included), once with the 3D scene playing and once paused.
+drawn with the answer; any debounce included), once with the 3D scene playing and once paused,
+each with the page's step drawn ahead (webui/ahead.js: the next arrow-key step is fetched and
+drawn into hidden panels, a press swaps them in) and without it (`?ahead=0`: every step asks
+the server and draws its panels after the press, as a drag or a typed value always does).
 Frames: each session is a Python websocket client speaking viser's protocol through the
 same-origin relay (`/viser/ws/{id}/{token}`), with its control websocket open and a 10 s run
 loaded; it counts the scene messages it receives.
@@ -100,16 +103,19 @@ _PROBE = """() => {
 }"""
 
 
-def bench_latency(base: str, steps: int, playing: bool, gap: float) -> tuple[list, list]:
+def bench_latency(
+    base: str, steps: int, playing: bool, gap: float, ahead: bool = True
+) -> tuple[list, list]:
     """Key presses on the stiffness slider -> `walkerDashboard.rendered` advancing, in ms.
 
-    Returns the latencies and the page's own timing ({request_ms, render_ms}) of each step."""
+    Returns the latencies and the page's own timing ({request_ms, render_ms, ahead}) of each
+    step. ahead=False: the page with ?ahead=0."""
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
         page = browser.new_page(viewport={"width": VIEWPORT[0], "height": VIEWPORT[1]})
-        page.goto(base + "/")
+        page.goto(base + ("/" if ahead else "/?ahead=0"))
         page.wait_for_function(
             "() => window.walkerDashboard && walkerDashboard.rendered >= 1", timeout=60_000
         )
@@ -149,12 +155,16 @@ def bench_latency(base: str, steps: int, playing: bool, gap: float) -> tuple[lis
 def _report(label: str, lat: list[float], timings: list[dict], target: float) -> None:
     req = [t.get("request_ms", float("nan")) for t in timings]
     ren = [t.get("render_ms", float("nan")) for t in timings]
+    early = sum(1 for t in timings if t.get("ahead"))
     print(
         f"{label}: {len(lat)} key presses: p50 {statistics.median(lat):.0f} ms, "
         f"p95 {percentile(lat, 95):.0f} ms, max {max(lat):.0f} ms (target p95 <= {target:.0f} ms);"
         f" page timing medians: request {statistics.median(req):.0f} ms, "
-        f"render {statistics.median(ren):.0f} ms"
+        f"render {statistics.median(ren):.0f} ms; {early} of {len(lat)} drawn ahead"
     )
+    missed = [x for x, t in zip(lat, timings, strict=True) if not t.get("ahead")]
+    if early and missed:
+        print(f"    the {len(missed)} not drawn ahead: " + ", ".join(f"{x:.0f}" for x in missed))
 
 
 async def one_session(base_ws: str, base_http: str, k: int, seconds: float) -> float:
@@ -223,6 +233,11 @@ def main() -> None:
         default="playing,paused",
         help="latency cases to run, comma-separated: playing, paused (default both)",
     )
+    ap.add_argument(
+        "--ahead",
+        default="on,off",
+        help="the page with its step drawn ahead (on), with ?ahead=0 (off), or both (default)",
+    )
     args = ap.parse_args()
     print(f"cores: {os.cpu_count()}; load average at start: {os.getloadavg()[0]:.2f}")
     port = free_port()
@@ -230,11 +245,15 @@ def main() -> None:
     try:
         base = f"http://127.0.0.1:{port}"
         cases = {c.strip() for c in args.cases.split(",")}
-        for playing, target in ((True, 250.0), (False, 120.0)):
-            if ("playing" if playing else "paused") not in cases:
-                continue
-            lat, timings = bench_latency(base, args.steps, playing, args.gap)
-            _report("3D playing" if playing else "3D paused ", lat, timings, target)
+        for ahead in (a.strip() == "on" for a in args.ahead.split(",")):
+            for playing, target in ((True, 250.0), (False, 120.0)):
+                if ("playing" if playing else "paused") not in cases:
+                    continue
+                lat, timings = bench_latency(base, args.steps, playing, args.gap, ahead)
+                label = ("3D playing" if playing else "3D paused ") + (
+                    ", ahead on " if ahead else ", ahead off"
+                )
+                _report(label, lat, timings, target)
         print(f"load average after the latency part: {os.getloadavg()[0]:.2f}")
         if args.latency_only:
             return

@@ -445,7 +445,8 @@ async function main() {
   bindProjector();
   bindPlayback();
   bindViewerHold();
-  for (const key of FIGURES) $(key)?.addEventListener("pointerenter", () => { if (settleTimer) settle(); });
+  // on the card: its plot div is swapped for the one drawn ahead (ahead.js)
+  for (const key of FIGURES) $(key)?.closest(".panel").addEventListener("pointerenter", () => { if (settleTimer) settle(); });
   paceFrames();
   const optionProblems = options.fromURL();
   controls.setRange("energy", options.energyRange());

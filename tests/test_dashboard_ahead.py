@@ -1,0 +1,147 @@
+"""The next arrow-key step drawn ahead (webui/ahead.js, issue 12's latency): after a step, the
+page fetches the next step in the same direction and draws it into hidden panels; the next
+press swaps them in at once. Checked: the swapped-in panels show exactly what the ordinary path
+draws for the same parameters; the 3D scene still gets the run; a step that was not predicted,
+or a page with ?ahead=0, takes the ordinary path. Headless Debian Chromium, a real server."""
+
+from __future__ import annotations
+
+import pytest
+
+from .dashboard_browser import chromium_missing
+from .test_dashboard_browser import Tab
+from .test_dashboard_live import _PICTURE, _SHOWS_ANSWER
+
+pytest.importorskip("playwright.sync_api")
+pytestmark = pytest.mark.skipif(
+    chromium_missing(), reason="Debian chromium missing: apt-get install chromium"
+)
+
+_READY = "() => !!(walkerDashboard.ahead.panels.ready && walkerDashboard.ahead.panels.ready.done)"
+
+
+def _press(tab: Tab, key: str) -> int:
+    """One key press on the focused stiffness slider; waits until its panels are on screen."""
+    page = tab.page
+    before = int(tab.js("walkerDashboard.seq"))
+    page.keyboard.press(key)
+    page.wait_for_function(f"() => walkerDashboard.seq > {before}", timeout=20_000)
+    seq = int(tab.js("walkerDashboard.seq"))
+    page.wait_for_function(f"() => walkerDashboard.rendered >= {seq}", timeout=30_000)
+    return seq
+
+
+@pytest.fixture
+def tab(browser, base_url):
+    t = Tab(browser, base_url)
+    t.js("walkerDashboard.settleMs = 600000")  # settled by the pointer only
+    t.page.focus("#stiffness-range")
+    yield t
+    t.close()
+
+
+def test_the_next_step_is_drawn_ahead_and_shows_what_the_ordinary_path_draws(
+    tab, browser, base_url
+):
+    page = tab.page
+    first = _press(tab, "ArrowRight")
+    assert not tab.js("walkerDashboard.timing.ahead")  # nothing was predicted yet
+    page.wait_for_function(_READY, timeout=30_000)
+    seq = _press(tab, "ArrowRight")
+    assert seq == first + 1
+    assert tab.js("walkerDashboard.timing.ahead") is True
+    assert tab.js("walkerDashboard.ahead.hits") == 1
+    shown = float(tab.js("document.getElementById('stiffness-range').value"))  # kN/m
+    # the session's own answer follows: the 3D scene loaded the run, the arrays are the same
+    page.wait_for_function(f"() => walkerDashboard.result.seq === {seq}", timeout=30_000)
+    assert tab.js("walkerDashboard.result.params.stiffness") == pytest.approx(1000 * shown)
+    ahead = {key: page.evaluate(_PICTURE, key) for key in ("fig3", "fig4")}
+    for key in ("fig3", "fig4"):
+        assert page.evaluate(_SHOWS_ANSWER, key), f"{key} does not show the step's answer"
+        assert ahead[key]["static"], key  # drawn live, as a moving slider draws
+    # the panel on screen is the swapped-in one; its old div is hidden, and the cursor is drawn
+    # in the one on screen
+    assert tab.js("getComputedStyle(document.getElementById('fig3-ahead')).visibility") == "hidden"
+    assert tab.js("document.getElementById('fig3-ahead').getAttribute('aria-hidden')") == "true"
+    assert tab.js("getComputedStyle(document.getElementById('fig3')).visibility") == "visible"
+    assert tab.js("document.querySelectorAll('#fig3 > .cursor').length") == 3
+    box = page.locator("#fig3").bounding_box()
+    assert box["width"] > 200 and box["height"] > 150
+
+    # the same parameters drawn by the ordinary path in a page that never draws ahead
+    other = Tab(browser, base_url, f"?ahead=0&stiffness={1000 * shown:g}")
+    try:
+        assert other.js("walkerDashboard.result.params.stiffness") == pytest.approx(1000 * shown)
+        for key in ("fig3", "fig4"):
+            plain = other.page.evaluate(_PICTURE, key)
+            for part in ("lines", "points", "ticks", "legend", "ranges"):
+                assert ahead[key][part] == plain[part], f"{key}: the {part} drawn ahead differ"
+    finally:
+        other.close()
+
+    # settled: interactive again, the same picture, and a click on a panel seeks the 3D view
+    page.hover("#fig4")
+    page.wait_for_function(
+        "() => ['fig3', 'fig4'].every((k) => !document.getElementById(k)._context.staticPlot)",
+        timeout=20_000,
+    )
+    for key in ("fig3", "fig4"):
+        settled = page.evaluate(_PICTURE, key)
+        assert settled["drag"] > 0, key
+        for part in ("lines", "points", "ticks", "legend", "ranges"):
+            assert settled[part] == ahead[key][part], f"{key}: {part} changed when it settled"
+    page.wait_for_function(f"() => walkerDashboard.renderedAll >= {seq}", timeout=30_000)
+    for key in ("fig5", "fig6", "fig8"):  # off screen: drawn from the answer drawn ahead
+        assert page.evaluate(_SHOWS_ANSWER, key), key
+    page.click("#play")  # pause, then click the swapped-in Figure 4 at t = 5 s
+    page.wait_for_function("() => !walkerDashboard.playing", timeout=15_000)
+    box = tab.js(
+        "(() => { const el = document.getElementById('fig4'); const xa = el._fullLayout.xaxis;"
+        " const ya = el._fullLayout.yaxis; const r = el.getBoundingClientRect();"
+        " const i = el.data[0].x.findIndex(v => v >= 5.0);"
+        " return [r.left + xa._offset + xa.l2p(el.data[0].x[i]),"
+        "         r.top + ya._offset + ya.l2p(el.data[0].y[i]), el.data[0].x[i]]; })()"
+    )
+    page.mouse.click(box[0], box[1])
+    page.wait_for_function(f"() => Math.abs(walkerDashboard.t - {box[2]}) < 0.05", timeout=15_000)
+    page.wait_for_function(  # the cursor of the panel on screen follows
+        "() => Math.abs(document.querySelector('#fig4 > .cursor').dataset.x"
+        " - walkerDashboard.t) < 0.02",
+        timeout=15_000,
+    )
+    assert not tab.errors, tab.errors
+
+
+def test_a_step_not_predicted_takes_the_ordinary_path(tab):
+    page = tab.page
+    start = float(tab.js("document.getElementById('stiffness-range').value"))
+    _press(tab, "ArrowRight")
+    page.wait_for_function(_READY, timeout=30_000)
+    _press(tab, "ArrowLeft")  # the other way: what was drawn ahead is not used
+    assert not tab.js("walkerDashboard.timing.ahead")
+    assert tab.js("walkerDashboard.ahead.hits") == 0
+    assert float(tab.js("document.getElementById('stiffness-range').value")) == start
+    assert tab.js("walkerDashboard.result.params.stiffness") == pytest.approx(1000 * start)
+    for key in ("fig3", "fig4"):
+        assert page.evaluate(_SHOWS_ANSWER, key), key
+    # now ArrowLeft is predicted: the next one is drawn ahead
+    page.wait_for_function(_READY, timeout=30_000)
+    _press(tab, "ArrowLeft")
+    assert tab.js("walkerDashboard.timing.ahead") is True
+    assert not tab.errors, tab.errors
+
+
+def test_ahead_off_in_the_url_draws_nothing_ahead(browser, base_url):
+    tab = Tab(browser, base_url, "?ahead=0")
+    try:
+        tab.page.focus("#stiffness-range")
+        for _ in range(3):
+            _press(tab, "ArrowRight")
+            tab.page.wait_for_timeout(400)
+            assert not tab.js("walkerDashboard.timing.ahead")
+        # every /api/figures request named this tab's session: none was a guess
+        figures = [u for u in tab.requests if "/api/figures?" in u]
+        assert len(figures) >= 4 and all("session=" in u for u in figures), figures
+        assert tab.js("document.getElementById('fig3-ahead')") is None
+    finally:
+        tab.close()
