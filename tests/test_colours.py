@@ -88,7 +88,8 @@ def test_colours_sharing_a_figure_stay_apart_for_colour_blind_eyes(key):
 def test_leg_1_red_and_leg_2_black_and_the_scene_markers_stay_apart():
     colours = {
         "leg 1": scene.LEG_RGB[1], "leg 2": scene.LEG_RGB[2], "mass": scene.MASS_RGB,
-        "touchdown": scene.TOUCHDOWN_RGB, "take-off": scene.TAKEOFF_RGB,
+        "touchdown": scene.TOUCHDOWN_RGB, "take-off": scene.TAKEOFF_RGB, "push": scene.PUSH_RGB,
+        "ground plane": (245, 245, 240),
     }  # fmt: skip
     for (na, a), (nb, b) in itertools.combinations(colours.items(), 2):
         for vision in MACHADO:

@@ -74,9 +74,10 @@ def _drawn(drawing: WalkerDrawing) -> dict:
         out[f"leg{leg}"] = np.asarray(drawing.legs[leg].points)
         foot = drawing.feet[leg]
         out[f"foot{leg}"] = (foot.visible, np.asarray(getattr(foot, "position", (0.0, 0.0, 0.0))))
-    for name in ("touchdown_marker", "takeoff_marker"):
+    for name in ("touchdown_marker", "takeoff_marker", "push_arrow"):
         marker = getattr(drawing, name)
-        out[name] = (marker.visible, np.asarray(getattr(marker, "position", (0.0, 0.0, 0.0))))
+        where = "points" if name == "push_arrow" else "position"
+        out[name] = (marker.visible, np.asarray(getattr(marker, where, (0.0, 0.0, 0.0))))
     return out
 
 
@@ -152,3 +153,32 @@ def test_a_new_viewer_gets_a_scene_from_scratch(session):
     old = session.drawing
     session.attach(_Client())
     assert session.drawing is not old and session.client.scene.resets == 1
+
+
+def test_a_push_shows_its_arrow_where_it_acted_then_hides_it(session):
+    pushed = simulate(WalkerParams(), 10.0, 0.005, pushes=[{"time": 3.0, "dx": 0.3, "dy": -0.2}])
+    (push,) = pushed.pushes
+    assert push.applied and push.t >= 3.0
+    session.load(_run(), 1)
+    session.load(pushed, 2)
+    drawing = session.drawing
+    drawing.draw(push.t - 0.05)
+    assert not drawing.push_arrow.visible
+    drawing.draw(push.t + 0.1)
+    assert drawing.push_arrow.visible
+    shaft = np.asarray(drawing.push_arrow.points)[0]
+    i = int(round(push.t / pushed.sample_dt))
+    np.testing.assert_allclose(shaft[0], [pushed.x[i], 0.0, pushed.y[i]], atol=1e-6)
+    along = shaft[1] - shaft[0]  # along the velocity the push added: (0.3, -0.2) m/s in x-z
+    np.testing.assert_allclose(along[[0, 2]] / np.linalg.norm(along), np.array([0.3, -0.2]) /
+                               np.hypot(0.3, -0.2), atol=1e-6)  # fmt: skip
+    short, per_speed = scene_module.PUSH_ARROW_LENGTH
+    length = min(short + per_speed * np.hypot(0.3, 0.2), scene_module.PUSH_ARROW_MAX)
+    assert np.linalg.norm(along) == pytest.approx(length, rel=1e-5)
+    drawing.draw(push.t + scene_module.PUSH_MARKER_SECONDS + 0.05)
+    assert not drawing.push_arrow.visible
+    # the next step without the push: no arrow at any time
+    session.load(_run(10_200.0), 3)
+    for t in (push.t, push.t + 0.1):
+        session.drawing.draw(t)
+        assert not session.drawing.push_arrow.visible

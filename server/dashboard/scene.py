@@ -38,6 +38,9 @@ TRAIL_SECONDS = 2.5  # length of the fading trail of the mass path
 TRAIL_SEGMENTS = 120
 TRAIL_UPDATE_SECONDS = 0.05  # wall time between trail updates (every 3rd frame at 60 frames/s)
 EVENT_MARKER_SECONDS = 0.25  # how long a touchdown / take-off marker stays (animation time)
+PUSH_MARKER_SECONDS = 0.6  # how long a push's arrow stays after it acted (animation time)
+PUSH_ARROW_LENGTH = (0.25, 0.6)  # m: an arrow's length at a push of 0 m/s, added per m/s
+PUSH_ARROW_MAX = 0.9  # m
 MIN_FRAME_RATE = 5.0  # lowest frame rate a page may ask for (see Session.control "fps")
 COIL_TURNS = 9
 COIL_POINTS_PER_TURN = 10
@@ -60,6 +63,9 @@ FALL_RGB = (230, 120, 0)
 TOUCHDOWN_RGB = (230, 159, 0)  # Okabe-Ito orange and sky blue: apart for colour-blind eyes
 TAKEOFF_RGB = (86, 180, 233)  # (tests/test_colours.py)
 GROUND_RGB = (120, 90, 60)  # the profile line of a step or rough ground
+# violet, the figures' push purple saturated: their #9467bd is too close to the mass blue for a
+# protanope (Delta E 5.7; this one 44, tests/test_colours.py)
+PUSH_RGB = (135, 0, 240)
 
 
 _COIL_S = np.linspace(0.0, 1.0, COIL_TURNS * COIL_POINTS_PER_TURN + 1)
@@ -176,8 +182,9 @@ class WalkerDrawing:
     """The walker's scene nodes on one viser scene API (`client.scene` or `server.scene`).
 
     `draw(t)` shows the state at animation time t (s): mass, both legs as coils (a swinging leg
-    hangs at rest length at the touchdown angle), feet, trail, touchdown / take-off markers, and
-    the outcome label when the walker fell."""
+    hangs at rest length at the touchdown angle), feet, trail, touchdown / take-off markers, an
+    arrow for PUSH_MARKER_SECONDS after each push that acted (at the mass where it acted, along
+    the velocity it added), and the outcome label when the walker fell."""
 
     def __init__(self, scene, traj) -> None:
         self.scene = scene
@@ -240,6 +247,14 @@ class WalkerDrawing:
         self.takeoff_marker = scene.add_icosphere(
             "/world/takeoff", radius=0.05, color=TAKEOFF_RGB, visible=False, **NO_SHADOW
         )
+        # a push: an arrow at the mass where it acted, along the velocity it added
+        self.push_arrow = scene.add_line_segments(
+            "/world/push",
+            points=np.zeros((3, 2, 3), np.float32),
+            colors=PUSH_RGB,
+            thickness=0.02,
+            visible=False,
+        )
         self._visible: dict[object, bool] = {}
         self.outcome = None
         self._take(traj)
@@ -275,6 +290,8 @@ class WalkerDrawing:
                 font_screen_scale=1.3,
             )
         self.event_t = np.array([e.t for e in traj.events])
+        self.pushes = [p for p in getattr(traj, "pushes", ()) if p.applied]
+        self._push_shown = None  # the push whose arrow the scene holds
         self._frame = 0
         self._trail_drawn = -math.inf
 
@@ -336,6 +353,7 @@ class WalkerDrawing:
             self._trail_drawn = now
             self._draw_trail(i)
         self._draw_events(float(tr.t[i]))
+        self._draw_push(float(tr.t[i]))
         if self.outcome is not None:
             self._set_visible(self.outcome, i == n - 1)
         self._frame += 1
@@ -367,6 +385,15 @@ class WalkerDrawing:
                 marker.position = (events[-1].foot_x, 0.0, events[-1].foot_y + 0.03)
             self._set_visible(marker, bool(events))
 
+    def _draw_push(self, t: float) -> None:
+        """The arrow of the latest push that acted within PUSH_MARKER_SECONDS before t."""
+        recent = [p for p in self.pushes if p.t <= t < p.t + PUSH_MARKER_SECONDS]
+        push = recent[-1] if recent else None
+        if push is not None and push is not self._push_shown:
+            self.push_arrow.points = push_arrow_segments(self.traj, push)
+            self._push_shown = push
+        self._set_visible(self.push_arrow, push is not None)
+
 
 def _number(msg: dict, key: str, name: str) -> float:
     """msg[key] as a float, or a ValueError that names the field."""
@@ -374,6 +401,25 @@ def _number(msg: dict, key: str, name: str) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ValueError(f"{name} must be a number, got {value!r}")
     return float(value)
+
+
+def push_arrow_segments(traj, push) -> np.ndarray:
+    """(3, 2, 3) float32: a shaft from the mass where `push` (an applied push) acted, along the
+    velocity it added (x forward, z up), and two head strokes."""
+    i = min(max(int(round(push.t / traj.sample_dt)), 0), len(traj.t) - 1)
+    start = np.array([traj.x[i], 0.0, traj.y[i]])
+    v = np.array([push.push.dx, 0.0, push.push.dy])
+    speed = float(np.linalg.norm(v))
+    direction = v / speed if speed > 0 else np.array([1.0, 0.0, 0.0])
+    length = min(PUSH_ARROW_LENGTH[0] + PUSH_ARROW_LENGTH[1] * speed, PUSH_ARROW_MAX)
+    tip = start + direction * length
+    side = np.array([-direction[2], 0.0, direction[0]])  # the direction turned 90 deg in x-z
+    head = 0.25 * length
+    back = tip - direction * head
+    return np.array(
+        [[start, tip], [tip, back + side * head * 0.5], [tip, back - side * head * 0.5]],
+        np.float32,
+    )
 
 
 @dataclass
