@@ -54,5 +54,5 @@ async def branches_route(body: BranchesRequest, request: Request) -> Response:
     with stability and bifurcations (fold, period_doubling, neimark_sacker, symmetry_breaking,
     branch_point) and where each branch ends."""
     rt = runtime(request.app)
-    content = await rt.run(cached_branches, rt, body)
+    content = await rt.analyse(cached_branches, rt, body)
     return Response(content, media_type="application/json")

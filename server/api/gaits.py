@@ -62,5 +62,5 @@ async def gaits_route(body: GaitsRequest, request: Request) -> Response:
     VLO) and running (of the map from flight apex to flight apex), with their multipliers and
     stability; optionally which one the default start converges to."""
     rt = runtime(request.app)
-    content = await rt.run(_cached_gaits, rt, body)
+    content = await rt.analyse(_cached_gaits, rt, body)
     return Response(content, media_type="application/json")

@@ -59,6 +59,9 @@ MAP_WORKERS = max(1, os.cpu_count() or 1)  # processes computing map cells
 MAX_BODY_BYTES = 64 * 1024  # request body
 MAX_JSON_DEPTH = 32  # nesting of a request body (the deepest valid request needs 3)
 SIMULATION_THREADS = max(1, os.cpu_count() or 1)
+#: threads for the analyses (gait searches, branches, robustness: 0.1-4 s each): one fewer than the
+#: cores, so that however many a client asks for, simulations keep threads of their own
+ANALYSIS_THREADS = max(1, (os.cpu_count() or 1) - 1)
 CACHE_MAX_ENTRIES = 256  # recent simulations kept, keyed by their exact parameters
 CACHE_MAX_BYTES = 64 * 1024**2  # bytes the simulation cache holds (every array's buffer counted)
 GAIT_CACHE_MAX_BYTES = 8 * 1024**2  # encoded /api/gaits answers kept

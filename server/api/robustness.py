@@ -64,5 +64,5 @@ async def robustness_route(body: RobustnessRequest, request: Request) -> Respons
     the largest step down / up (m) and push (m/s), to 1e-4, and the survival probability over
     seeded rough grounds. About 0.1-1 s per request; identical requests are cached."""
     rt = runtime(request.app)
-    content = await rt.run(_cached, rt, body)
+    content = await rt.analyse(_cached, rt, body)
     return Response(content, media_type="application/json")

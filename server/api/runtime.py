@@ -1,4 +1,5 @@
-"""The API's per-app resources: the thread pool for simulations and gait searches, the caches
+"""The API's per-app resources: the thread pools for simulations and for analyses (gait searches,
+branches, robustness: apart, so analyses never hold every simulation thread), the caches
 (bounded by the bytes they hold), the budget of response bytes in flight and the stability-map
 jobs (`Runtime`), created lazily per app (`runtime(app)`) so that routes work
 in an app whose lifespan was not run; `lifespan(app)` warms them up and shuts them down.
@@ -31,6 +32,7 @@ class Runtime:
 
     def __init__(self) -> None:
         self.threads = ThreadPoolExecutor(L.SIMULATION_THREADS, thread_name_prefix="walker-sim")
+        self.analyses = ThreadPoolExecutor(L.ANALYSIS_THREADS, thread_name_prefix="walker-analysis")
         self.simulations: LRUCache[Trajectory] = LRUCache(
             L.CACHE_MAX_ENTRIES, L.CACHE_MAX_BYTES, held_bytes
         )
@@ -42,11 +44,17 @@ class Runtime:
         self.maps = MapJobs(shared_dir=os.environ.get(SHARED_DIR_ENV) or None)
 
     async def run(self, fn: Callable[..., T], *args: Any) -> T:
+        """fn(*args) on a simulation thread (milliseconds of work)."""
         return await asyncio.get_running_loop().run_in_executor(self.threads, fn, *args)
+
+    async def analyse(self, fn: Callable[..., T], *args: Any) -> T:
+        """fn(*args) on an analysis thread (a gait search, branches, robustness: up to seconds)."""
+        return await asyncio.get_running_loop().run_in_executor(self.analyses, fn, *args)
 
     def close(self) -> None:
         self.maps.shutdown()
         self.threads.shutdown(wait=True, cancel_futures=True)
+        self.analyses.shutdown(wait=True, cancel_futures=True)
 
 
 def runtime(app: FastAPI) -> Runtime:

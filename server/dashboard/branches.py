@@ -93,5 +93,5 @@ def mount(app: FastAPI) -> None:
         axis spanning low..high, `marker` as a vertical line named "current value";
         `layout.meta` holds the request, the branch count and the bifurcations."""
         rt = runtime(request.app)
-        body = await rt.run(branches_figure, rt, req, quantity, marker)
+        body = await rt.analyse(branches_figure, rt, req, quantity, marker)
         return Response(body, media_type="application/json")

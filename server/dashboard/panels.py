@@ -213,9 +213,11 @@ def mount(app: FastAPI) -> None:
         tags=["dashboard"],
         summary="Periodic gaits, the one the run converges to, Figure 7 around it",
     )
-    async def gaits_route(req: SimulateRequest, px: int = PIXELS_QUERY) -> Response:
-        try:
-            body = await run_in_threadpool(_gaits_answer, req, px)
+    async def gaits_route(
+        req: SimulateRequest, request: Request, px: int = PIXELS_QUERY
+    ) -> Response:
+        try:  # a gait search: an analysis thread, not one of Starlette's 40
+            body = await runtime(request.app).analyse(_gaits_answer, req, px)
         except ValueError as exc:
             raise HTTPException(422, str(exc)) from exc
         return Response(body, media_type="application/json")
