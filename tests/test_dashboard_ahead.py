@@ -9,8 +9,8 @@ from __future__ import annotations
 import pytest
 
 from .dashboard_browser import chromium_missing
-from .test_dashboard_browser import Tab
-from .test_dashboard_live import _PICTURE, _SHOWS_ANSWER
+from .test_dashboard_browser import FIG4_AT_5_S, Tab
+from .test_dashboard_live import _PICTURE, _SHOWS_ANSWER, press
 
 pytest.importorskip("playwright.sync_api")
 pytestmark = pytest.mark.skipif(
@@ -18,17 +18,6 @@ pytestmark = pytest.mark.skipif(
 )
 
 _READY = "() => !!(walkerDashboard.ahead.panels.ready && walkerDashboard.ahead.panels.ready.done)"
-
-
-def _press(tab: Tab, key: str) -> int:
-    """One key press on the focused stiffness slider; waits until its panels are on screen."""
-    page = tab.page
-    before = int(tab.js("walkerDashboard.seq"))
-    page.keyboard.press(key)
-    page.wait_for_function(f"() => walkerDashboard.seq > {before}", timeout=20_000)
-    seq = int(tab.js("walkerDashboard.seq"))
-    page.wait_for_function(f"() => walkerDashboard.rendered >= {seq}", timeout=30_000)
-    return seq
 
 
 @pytest.fixture
@@ -44,10 +33,10 @@ def test_the_next_step_is_drawn_ahead_and_shows_what_the_ordinary_path_draws(
     tab, browser, base_url
 ):
     page = tab.page
-    first = _press(tab, "ArrowRight")
+    first = press(tab, "ArrowRight")
     assert not tab.js("walkerDashboard.timing.ahead")  # nothing was predicted yet
     page.wait_for_function(_READY, timeout=30_000)
-    seq = _press(tab, "ArrowRight")
+    seq = press(tab, "ArrowRight")
     assert seq == first + 1
     assert tab.js("walkerDashboard.timing.ahead") is True
     assert tab.js("walkerDashboard.ahead.hits") == 1
@@ -95,13 +84,7 @@ def test_the_next_step_is_drawn_ahead_and_shows_what_the_ordinary_path_draws(
         assert page.evaluate(_SHOWS_ANSWER, key), key
     page.click("#play")  # pause, then click the swapped-in Figure 4 at t = 5 s
     page.wait_for_function("() => !walkerDashboard.playing", timeout=15_000)
-    box = tab.js(
-        "(() => { const el = document.getElementById('fig4'); const xa = el._fullLayout.xaxis;"
-        " const ya = el._fullLayout.yaxis; const r = el.getBoundingClientRect();"
-        " const i = el.data[0].x.findIndex(v => v >= 5.0);"
-        " return [r.left + xa._offset + xa.l2p(el.data[0].x[i]),"
-        "         r.top + ya._offset + ya.l2p(el.data[0].y[i]), el.data[0].x[i]]; })()"
-    )
+    box = tab.js(FIG4_AT_5_S)
     page.mouse.click(box[0], box[1])
     page.wait_for_function(f"() => Math.abs(walkerDashboard.t - {box[2]}) < 0.05", timeout=15_000)
     page.wait_for_function(  # the cursor of the panel on screen follows
@@ -115,9 +98,9 @@ def test_the_next_step_is_drawn_ahead_and_shows_what_the_ordinary_path_draws(
 def test_a_step_not_predicted_takes_the_ordinary_path(tab):
     page = tab.page
     start = float(tab.js("document.getElementById('stiffness-range').value"))
-    _press(tab, "ArrowRight")
+    press(tab, "ArrowRight")
     page.wait_for_function(_READY, timeout=30_000)
-    _press(tab, "ArrowLeft")  # the other way: what was drawn ahead is not used
+    press(tab, "ArrowLeft")  # the other way: what was drawn ahead is not used
     assert not tab.js("walkerDashboard.timing.ahead")
     assert tab.js("walkerDashboard.ahead.hits") == 0
     assert float(tab.js("document.getElementById('stiffness-range').value")) == start
@@ -126,7 +109,7 @@ def test_a_step_not_predicted_takes_the_ordinary_path(tab):
         assert page.evaluate(_SHOWS_ANSWER, key), key
     # now ArrowLeft is predicted: the next one is drawn ahead
     page.wait_for_function(_READY, timeout=30_000)
-    _press(tab, "ArrowLeft")
+    press(tab, "ArrowLeft")
     assert tab.js("walkerDashboard.timing.ahead") is True
     assert not tab.errors, tab.errors
 
@@ -136,7 +119,7 @@ def test_ahead_off_in_the_url_draws_nothing_ahead(browser, base_url):
     try:
         tab.page.focus("#stiffness-range")
         for _ in range(3):
-            _press(tab, "ArrowRight")
+            press(tab, "ArrowRight")
             tab.page.wait_for_timeout(400)
             assert not tab.js("walkerDashboard.timing.ahead")
         # every /api/figures request named this tab's session: none was a guess

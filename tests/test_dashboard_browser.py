@@ -226,16 +226,20 @@ def test_a_fall_is_a_result_in_the_readout_panels_and_scene(tab, base_url):
     assert detail["status"] == "fell" and detail["outcome_label"]
 
 
+#: [page x, page y, t] of Figure 4's speed curve at the first sample at or after t = 5 s
+FIG4_AT_5_S = (
+    "(() => { const el = document.getElementById('fig4'); const xa = el._fullLayout.xaxis;"
+    " const ya = el._fullLayout.yaxis; const r = el.getBoundingClientRect();"
+    " const i = el.data[0].x.findIndex(v => v >= 5.0);"
+    " return [r.left + xa._offset + xa.l2p(el.data[0].x[i]),"
+    "         r.top + ya._offset + ya.l2p(el.data[0].y[i]), el.data[0].x[i]]; })()"
+)
+
+
 def test_playback_pause_seek_by_clicking_a_panel_and_cursor_follows(tab):
     tab.page.click("#play")  # pause
     tab.page.wait_for_function("() => !walkerDashboard.playing", timeout=15_000)
-    box = tab.js(
-        "(() => { const el = document.getElementById('fig4'); const xa = el._fullLayout.xaxis;"
-        " const ya = el._fullLayout.yaxis; const r = el.getBoundingClientRect();"
-        " const i = el.data[0].x.findIndex(v => v >= 5.0);"
-        " return [r.left + xa._offset + xa.l2p(el.data[0].x[i]),"
-        "         r.top + ya._offset + ya.l2p(el.data[0].y[i]), el.data[0].x[i]]; })()"
-    )
+    box = tab.js(FIG4_AT_5_S)
     tab.page.mouse.click(box[0], box[1])
     tab.page.wait_for_function(
         f"() => Math.abs(walkerDashboard.t - {box[2]}) < 0.05", timeout=15_000

@@ -45,16 +45,21 @@ _SHOWS_ANSWER = """(key) => {
 }"""
 
 
-def _step(tab: Tab) -> int:
-    """One arrow-key step of the stiffness slider; waits until rendered advances to it."""
+def press(tab: Tab, key: str = "ArrowRight") -> int:
+    """One key press on the focused slider; waits until rendered advances to its step."""
     page = tab.page
-    page.focus("#stiffness-range")
     before = int(tab.js("walkerDashboard.seq"))
-    page.keyboard.press("ArrowRight")
+    page.keyboard.press(key)
     page.wait_for_function(f"() => walkerDashboard.seq > {before}", timeout=20_000)
     seq = int(tab.js("walkerDashboard.seq"))
     page.wait_for_function(f"() => walkerDashboard.rendered >= {seq}", timeout=30_000)
     return seq
+
+
+def _step(tab: Tab) -> int:
+    """One arrow-key step of the stiffness slider."""
+    tab.page.focus("#stiffness-range")
+    return press(tab)
 
 
 @pytest.fixture
