@@ -325,23 +325,23 @@ def test_map_jobs_progress_reuse_limit_cancel():
     gate = threading.Event()
     jobs = MapJobs(workers=1, max_active=1, runner=_gated_runner(gate))
     try:
-        job, new = jobs.submit(_map_request())
-        assert new and job.id == job_id(_map_request())
+        job, ticket, new = jobs.submit(_map_request())
+        assert new and job.id == job_id(_map_request()) and ticket.startswith(f"{job.id}.")
         _wait(job, ("running",))
-        same, new2 = jobs.submit(_map_request())
-        assert same is job and not new2  # identical request: same job
+        same, ticket2, new2 = jobs.submit(_map_request())
+        assert same is job and not new2 and ticket2 != ticket  # identical request: same job
         with pytest.raises(Exception, match="at most 1"):
             jobs.submit(_map_request(energy=820.0))
         gate.set()
         _wait(job)
         assert job.status == "finished" and job.done == job.total == 6
         assert job.result["cells"][0][0] == pytest.approx(math.sin(math.radians(60)))
-        again, new3 = jobs.submit(_map_request())
+        again, _, new3 = jobs.submit(_map_request())
         assert again is job and not new3  # finished result reused
         gate.clear()
-        other, _ = jobs.submit(_map_request(energy=820.0))
+        other, other_ticket, _ = jobs.submit(_map_request(energy=820.0))
         assert other.id != job.id
-        jobs.cancel(other.id)
+        jobs.withdraw(other_ticket)
         _wait(other)
         assert other.status == "cancelled" and other.result is None
         assert jobs.get("nope") is None
@@ -445,32 +445,32 @@ def test_map_jobs_shared_between_workers(tmp_path):
     a = MapJobs(workers=1, max_active=1, runner=_gated_runner(gate), shared_dir=tmp_path)
     b = MapJobs(workers=1, max_active=1, runner=_gated_runner(gate), shared_dir=tmp_path)
     try:
-        job, _ = a.submit(_map_request())
-        seen = b.get(job.id)
+        job, ticket, _ = a.submit(_map_request())
+        seen = b.get(ticket)
         assert seen is not None and seen.status in ("queued", "running") and seen.total == 6
         for _ in range(500):  # a publishes "running" just after it starts
-            if b.get(job.id).status == "running":
+            if b.get(ticket).status == "running":
                 break
             time.sleep(0.01)
-        assert b.get(job.id).status == "running"
+        assert b.get(ticket).status == "running"
         with pytest.raises(Exception, match="at most 1"):  # the limit counts a's job
             b.submit(_map_request(energy=820.0))
-        reused, new = b.submit(_map_request())
+        reused, _, new = b.submit(_map_request())
         assert not new and reused.id == job.id  # running in a: not started again in b
         gate.set()
         _wait(job)
         for _ in range(100):  # the final state is published after the result is stored
-            seen = b.get(job.id)
+            seen = b.get(ticket)
             if seen.status == "finished":
                 break
             time.sleep(0.01)
         assert seen.status == "finished" and seen.result == job.result
-        again, new = b.submit(_map_request())
+        again, _, new = b.submit(_map_request())
         assert not new and again.result == job.result
         gate.clear()
-        other, _ = a.submit(_map_request(energy=830.0))
+        other, other_ticket, _ = a.submit(_map_request(energy=830.0))
         _wait(other, ("running",))
-        assert b.cancel(other.id).status == "cancelled"
+        assert b.withdraw(other_ticket).status == "cancelled"
         _wait(other)
         assert other.status == "cancelled"
         assert b.get("unknown") is None

@@ -3,14 +3,24 @@ background thread that farms the grid cells out to a shared process pool, so nei
 loop nor the GIL of the server process does the work.
 
 A job's id is a hash of its request, so identical requests share one job and reuse its result.
+That id is no capability: each POST gets its own *ticket*, `<job id>.<random secret>`, and only
+a live ticket reads (GET) or withdraws (DELETE) the job, so no client sees, steers or cancels a
+map another one waits for. DELETE withdraws one ticket (a later GET of it is 404); the job is
+cancelled and forgotten only when the last ticket of a queued or running job is withdrawn; a
+finished map stays cached for identical requests. A job holds at most `max_tickets` live
+tickets (429 beyond while it runs; a finished one retires its oldest instead), and tickets live
+and die with their job, so they are bounded as the jobs are.
+
 At most `max_active` jobs are queued or running at once; finished ones are kept (LRU) up to
-`max_finished` and a byte budget on their encoded results. DELETE forgets a job (a later GET is
-404). A pool whose worker process died (`kill -9`, out of memory) is rebuilt for the next map,
-and `health()` says whether maps can be computed. Jobs live in the memory of the server process
-that runs them; with `shared_dir` (set by `walker serve --workers N > 1`) every worker also
-mirrors its jobs' state to `<id>.json` there, so any worker can report progress, return the
-result, or cancel a job (through a `<id>.cancel` marker file, which also marks it deleted) that
-another worker runs.
+`max_finished` and a byte budget on their encoded results. A pool whose worker process died
+(`kill -9`, out of memory) is rebuilt for the next map, and `health()` says whether maps can be
+computed. Jobs live in the memory of the server process that runs them; with `shared_dir` (set
+by `walker serve --workers N > 1`) every worker also mirrors its jobs' state to `<id>.json`
+there, so any worker can report progress, return the result, or cancel a job (through a
+`<id>.cancel` marker file, which also marks it deleted) that another worker runs. Tickets are
+then one empty file each, `<ticket>.ticket`, issued and withdrawn under a lock on the directory
+(`flock`), so that any worker accepts any worker's ticket and the last withdrawal, wherever it
+happens, cancels the job.
 """
 
 from __future__ import annotations
@@ -20,26 +30,46 @@ import hashlib
 import json
 import multiprocessing
 import os
+import re
+import secrets
 import threading
 import time
 from collections import OrderedDict
+from collections.abc import Iterator
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
+
+try:
+    import fcntl
+except ImportError:  # not POSIX: workers share no lock (tickets still work, less strictly)
+    fcntl = None  # type: ignore[assignment]
 
 from . import limits as L
 from .encoding import dumps
 from .schemas import StabilityMapRequest
 
 ACTIVE = ("queued", "running")
+SHARED = ("finished", *ACTIVE)  # a job an identical request shares
 SHARED_DIR_ENV = "WALKER_MAP_JOBS_DIR"
 _WRITE_INTERVAL = 0.25  # s between progress writes to the shared directory
+_SECRET_BYTES = 12  # random bytes of a ticket: secrets.token_urlsafe(12), 16 characters
+_TICKET = re.compile(r"([0-9a-f]{20})\.([A-Za-z0-9_-]{16})")  # <job id>.<secret>
+_TICKET_SUFFIX = ".ticket"
 
 
 class TooManyJobs(Exception):
-    """More than `max_active` map jobs would be running."""
+    """More than `max_active` map jobs would be running (429)."""
+
+
+class TooManyTickets(TooManyJobs):
+    """A queued or running job would hold more than `max_tickets` live tickets (429)."""
+
+
+class TicketsUnavailable(Exception):
+    """The shared directory does not take a new ticket (503)."""
 
 
 def _lower_priority() -> None:  # process-pool initializer: the API answers first
@@ -58,6 +88,77 @@ def job_id(request: StabilityMapRequest) -> str:
     """Stable id of a request (same fields, same values -> same id)."""
     text = request.model_dump_json(exclude_none=True)
     return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+def _parse(ticket: str) -> tuple[str, str] | None:
+    """(job id, secret) of a well-formed ticket, else None (never a path outside the directory)."""
+    m = _TICKET.fullmatch(ticket)
+    return (m[1], m[2]) if m else None
+
+
+class _TicketsInMemory:
+    """The live tickets of each job, in this process (one server worker): job id -> secrets,
+    oldest first."""
+
+    def __init__(self) -> None:
+        self._held: dict[str, dict[str, None]] = {}
+
+    def add(self, jid: str, secret: str) -> None:
+        self._held.setdefault(jid, {})[secret] = None
+
+    def has(self, jid: str, secret: str) -> bool:
+        return secret in self._held.get(jid, {})
+
+    def remove(self, jid: str, secret: str) -> bool:
+        """Withdraw one ticket; False if it was not live."""
+        held = self._held.get(jid, {})
+        if secret not in held:
+            return False
+        del held[secret]
+        if not held:
+            del self._held[jid]
+        return True
+
+    def held(self, jid: str) -> list[str]:
+        return list(self._held.get(jid, {}))
+
+    def drop(self, jid: str) -> None:
+        self._held.pop(jid, None)
+
+
+class _TicketsInFiles:
+    """The live tickets as empty files `<job id>.<secret>.ticket` in the shared directory, which
+    every server worker sees (oldest first by modification time)."""
+
+    def __init__(self, root: Path) -> None:
+        self.root = root
+
+    def _file(self, jid: str, secret: str) -> Path:
+        return self.root / f"{jid}.{secret}{_TICKET_SUFFIX}"
+
+    def add(self, jid: str, secret: str) -> None:
+        self._file(jid, secret).touch(exist_ok=False)  # OSError: the caller says why
+
+    def has(self, jid: str, secret: str) -> bool:
+        return self._file(jid, secret).is_file()
+
+    def remove(self, jid: str, secret: str) -> bool:
+        try:
+            self._file(jid, secret).unlink()
+        except OSError:
+            return False
+        return True
+
+    def held(self, jid: str) -> list[str]:
+        files = []
+        for path in self.root.glob(f"{jid}.*{_TICKET_SUFFIX}"):
+            with contextlib.suppress(OSError):  # withdrawn meanwhile
+                files.append((path.stat().st_mtime_ns, path.name))
+        return [name[len(jid) + 1 : -len(_TICKET_SUFFIX)] for _, name in sorted(files)]
+
+    def drop(self, jid: str) -> None:
+        for secret in self.held(jid):
+            self.remove(jid, secret)
 
 
 class _Cancel:
@@ -89,10 +190,10 @@ class Job:
     result_bytes: int = 0  # length of the encoded result (the finished-maps budget)
     deleted: bool = False  # DELETEd: forgotten, never published again
 
-    def view(self) -> dict[str, Any]:
-        """The MapJob response body."""
+    def view(self, ticket: str) -> dict[str, Any]:
+        """The MapJob response body for the holder of `ticket` (its `id`)."""
         return {
-            "id": self.id,
+            "id": ticket,
             "status": self.status,
             "done": self.done,
             "total": self.total,
@@ -108,6 +209,14 @@ class Job:
             total=view["total"], status=view["status"], done=view["done"], error=view["error"],
             result=view["result"],
         )  # fmt: skip
+
+
+class Submitted(NamedTuple):
+    """What `MapJobs.submit` gives a POST."""
+
+    job: Job
+    ticket: str  # this POST's own: the `id` it answers, for GET and DELETE
+    new: bool  # False: an identical request's job (running or finished), shared
 
 
 def run_map(request: StabilityMapRequest, executor: Executor, progress, cancel) -> dict[str, Any]:
@@ -146,13 +255,18 @@ class MapJobs:
         runner=run_map,
         shared_dir: str | Path | None = None,
         max_result_bytes: int = L.MAP_RESULTS_MAX_BYTES,
+        max_tickets: int = L.MAX_MAP_TICKETS,
     ) -> None:
         self.workers = workers
         self.max_active = max_active
         self.max_finished = max_finished
+        self.max_tickets = max_tickets
         self.shared_dir = Path(shared_dir) if shared_dir else None
         self._runner = runner
         self._jobs: OrderedDict[str, Job] = OrderedDict()
+        self._tickets = (
+            _TicketsInMemory() if self.shared_dir is None else _TicketsInFiles(self.shared_dir)
+        )
         self._lock = threading.Lock()
         self.max_result_bytes = max_result_bytes
         self._executor: ProcessPoolExecutor | None = None
@@ -165,13 +279,25 @@ class MapJobs:
     def _path(self, jid: str, suffix: str) -> Path | None:
         return None if self.shared_dir is None else self.shared_dir / f"{jid}{suffix}"
 
+    @contextlib.contextmanager
+    def _workers_lock(self) -> Iterator[None]:
+        """Excludes the other server workers (an exclusive `flock` of `tickets.lock` in the
+        shared directory) while a ticket is issued or withdrawn; nothing without one."""
+        with contextlib.ExitStack() as stack:
+            if self.shared_dir is not None and fcntl is not None:
+                # a vanished directory: the ticket files themselves fail, and say so
+                with contextlib.suppress(OSError):
+                    lock = stack.enter_context(open(self.shared_dir / "tickets.lock", "ab"))
+                    fcntl.flock(lock, fcntl.LOCK_EX)
+            yield  # closing the file releases the lock
+
     def _publish(self, job: Job) -> None:
         path = self._path(job.id, ".json")
         if path is None or job.deleted:
             return
         tmp = path.with_suffix(f".{os.getpid()}.{threading.get_ident()}.tmp")
         try:
-            tmp.write_bytes(dumps(job.view()))
+            tmp.write_bytes(dumps(job.view(job.id)))
             os.replace(tmp, path)
         except OSError:  # a full or vanished directory only costs the other workers the view
             with contextlib.suppress(OSError):
@@ -203,15 +329,16 @@ class MapJobs:
         return count
 
     # ----- the API -----
-    def submit(self, request: StabilityMapRequest) -> tuple[Job, bool]:
-        """The job for `request` and whether it was newly started (False: reused)."""
+    def submit(self, request: StabilityMapRequest) -> Submitted:
+        """A new ticket for the job of `request`: an identical request's queued, running or
+        finished job (shared: nothing is computed twice), or a job started now."""
         jid = job_id(request)
-        with self._lock:
-            job = self._jobs.get(jid) or self._remote(jid)
-            if job is not None and job.status in ("finished", *ACTIVE):
+        with self._lock, self._workers_lock():
+            job = self._current(jid)
+            if job is not None and job.status in SHARED:
                 if jid in self._jobs:
                     self._jobs.move_to_end(jid)
-                return job, False
+                return Submitted(job, self._issue(job), False)
             active = sum(j.status in ACTIVE for j in self._jobs.values()) + self._remote_active()
             if active >= self.max_active:
                 raise TooManyJobs(
@@ -227,6 +354,8 @@ class MapJobs:
                 with contextlib.suppress(OSError):
                     marker.unlink()
             job = Job(jid, request, total, cancel=_Cancel(marker))
+            self._tickets.drop(jid)  # those of an earlier (failed, cancelled) job of the request
+            ticket = self._issue(job)
             self._jobs[jid] = job
             self._jobs.move_to_end(jid)
             self._prune()
@@ -236,40 +365,92 @@ class MapJobs:
                                   name=f"map-{jid}")  # fmt: skip
         self._threads = [t for t in self._threads if t.is_alive()] + [thread]
         thread.start()
-        return job, True
+        return Submitted(job, ticket, True)
 
-    def get(self, jid: str) -> Job | None:
-        """The job, or None if unknown, expired or DELETEd (by any worker)."""
+    def get(self, ticket: str) -> Job | None:
+        """The job of a live ticket; None if the ticket is unknown, forged or withdrawn, or its
+        job expired or was cancelled (by any worker)."""
         with self._lock:
-            job = self._jobs.get(jid)
-            if job is not None and job.cancel.is_set():  # another worker DELETEd it
-                self._forget(job)
+            jid = self._live(ticket)
+            return None if jid is None else self._current(jid)
+
+    def withdraw(self, ticket: str) -> Job | None:
+        """DELETE: withdraw `ticket` (a later `get` of it is None) and return its job's state
+        (None if the ticket was not live). The last live ticket of a queued or running job
+        cancels and forgets the job, whichever worker runs it; a finished job stays cached."""
+        with self._lock, self._workers_lock():
+            parsed = _parse(ticket)
+            if parsed is None or not self._tickets.remove(*parsed):
                 return None
-        return job if job is not None else self._remote(jid)
+            jid = parsed[0]
+            job = self._current(jid)
+            if job is not None and job.status in ACTIVE and not self._tickets.held(jid):
+                self._stop(job)
+            return job
 
-    def cancel(self, jid: str) -> Job | None:
-        """DELETE: cancel the job if it is queued or running, and forget it (a finished result
-        too); returns its last state (None if unknown). A later `get` is None."""
-        with self._lock:
-            job = self._jobs.get(jid)
-            if job is not None:
-                if job.status in ACTIVE:
-                    job.cancel.set()
-                    job.status = "cancelled"
-                self._forget(job)
-                return job
-        job = self._remote(jid)
-        if job is not None:
+    def _current(self, jid: str) -> Job | None:
+        """The job of request `jid` that its tickets refer to (the lock is held): this worker's,
+        unless it failed or was cancelled and another worker has one; None if there is none
+        (or it was cancelled)."""
+        job = self._jobs.get(jid)
+        if job is not None and job.cancel.is_set():  # cancelled by another worker (or stopping)
             marker = self._path(jid, ".cancel")
-            with contextlib.suppress(OSError):
-                marker.touch()
-            if job.status in ACTIVE:
-                job.status = "cancelled"
+            if marker is None or marker.exists():
+                self._forget(job)
+            else:  # a newer job of the request started elsewhere: its files are left alone
+                del self._jobs[jid]
+                job.deleted = True
+            job = None
+        if job is None or job.status not in SHARED:
+            job = self._remote(jid) or job
         return job
 
+    def _live(self, ticket: str) -> str | None:
+        """The job id of `ticket` if it is live (the lock is held)."""
+        parsed = _parse(ticket)
+        return parsed[0] if parsed is not None and self._tickets.has(*parsed) else None
+
+    def _issue(self, job: Job) -> str:
+        """A new ticket of `job` (the locks are held). At `max_tickets` live ones: TooManyTickets
+        while the job is queued or running; a finished job retires its oldest ticket instead
+        (its result is anyone's who posts the request, so a flood of POSTs must not lock the
+        others out of it)."""
+        held = self._tickets.held(job.id)
+        if len(held) >= self.max_tickets:
+            if job.status in ACTIVE:
+                raise TooManyTickets(
+                    f"{len(held)} tickets of this stability map are live; at most "
+                    f"{self.max_tickets} per map: wait for it to finish or DELETE a ticket"
+                )
+            for secret in held[: len(held) - self.max_tickets + 1]:
+                self._tickets.remove(job.id, secret)
+        secret = secrets.token_urlsafe(_SECRET_BYTES)
+        try:
+            self._tickets.add(job.id, secret)
+        except OSError as exc:
+            raise TicketsUnavailable(
+                f"the map jobs' shared directory takes no new ticket ({type(exc).__name__}: "
+                f"{exc}): try again later"
+            ) from exc
+        return f"{job.id}.{secret}"
+
+    def _stop(self, job: Job) -> None:
+        """Cancel a queued or running job and forget it, here or (through its marker file) in
+        the worker that runs it (the locks are held)."""
+        job.status = "cancelled"
+        if self._jobs.get(job.id) is job:
+            self._forget(job)
+            return
+        marker = self._path(job.id, ".cancel")
+        if marker is not None:
+            with contextlib.suppress(OSError):
+                marker.touch()
+
     def _forget(self, job: Job) -> None:
-        """Drop a job from the table and the shared directory (the lock is held)."""
+        """Drop a job, and its tickets, from the table and the shared directory (the lock is
+        held)."""
         self._jobs.pop(job.id, None)
+        self._tickets.drop(job.id)
         job.deleted = True
         job.cancel.set()
         json_path, marker = self._path(job.id, ".json"), self._path(job.id, ".cancel")
@@ -404,6 +585,7 @@ class MapJobs:
             held -= j.result_bytes
         for j in drop:
             del self._jobs[j.id]
+            self._tickets.drop(j.id)
             for suffix in (".json", ".cancel"):
                 path = self._path(j.id, suffix)
                 if path is not None:

@@ -53,6 +53,13 @@ MAX_MAP_AXIS = 200  # cells along each axis: at most 200 x 200 = 40,000 cells
 MAX_ROBUSTNESS_MAP_AXIS = 100  # cells along each axis of a robustness map (kind 'robustness')
 MAX_MAP_JOBS = 2  # map jobs queued or running at once; more get 429
 MAX_FINISHED_MAPS = 32  # finished maps kept for reuse (least recently used dropped)
+#: live tickets of one map job: each POST gets its own (its `id`), live until DELETEd or the job
+#: is dropped; one more POST of a queued or running job gets 429, while a finished job retires
+#: its oldest ticket instead (so a flood of POSTs cannot lock the others out of a cached map).
+#: Tickets live and die with their job, so a server worker holds at most
+#: (MAX_MAP_JOBS + MAX_FINISHED_MAPS) x 256 of them: ~90 B each in memory (under 1 MB), or one
+#: empty file each in the shared directory of `walker serve --workers N`.
+MAX_MAP_TICKETS = 256
 MAP_WORKERS = max(1, os.cpu_count() or 1)  # processes computing map cells
 
 # ----- requests and caching -----

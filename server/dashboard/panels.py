@@ -2,8 +2,8 @@
 table; with `session`, the run goes into that tab's 3D scene), `POST /api/figures/gaits` (the
 periodic gaits, the one the run converges to, Figure 7 around it) and `GET
 /api/figures/stability-map/{job_id}` (the heat-map figure of a finished `/api/stability-maps`
-job; `POST /api/figures/stability-map` draws a result posted back, validated). The figures
-themselves come from `server.figures`.
+job, asked for by the ticket its POST answered as `id`; `POST /api/figures/stability-map` draws
+a result posted back, validated). The figures themselves come from `server.figures`.
 """
 
 from __future__ import annotations
@@ -232,8 +232,9 @@ def mount(app: FastAPI) -> None:
     async def map_job_figure_route(
         job_id: str, request: Request, marker_x: MarkerX = None, marker_y: MarkerY = None
     ) -> Response:
-        """The figure of map job `job_id` (the page asks for it by id; nothing is posted
-        back, so any map the API computes, up to 200 x 200, can be drawn)."""
+        """The figure of map job `job_id`, a live ticket (the `id` its POST answered; the
+        page asks for it by that id, nothing is posted back, so any map the API computes, up
+        to 200 x 200, can be drawn)."""
         job = runtime(request.app).maps.get(job_id)
         if job is None:
             raise HTTPException(

@@ -111,7 +111,11 @@ class StabilityMapRequest(BaseModel):
 class MapJob(BaseModel):
     """A stability-map job. `result` is set when status is 'finished'."""
 
-    id: str
+    id: str = Field(
+        description="This POST's own ticket of the job (identical requests share the job, "
+        "never a ticket): GET and DELETE /api/stability-maps/{id} take it; unguessable, "
+        "'<job hash>.<random>'."
+    )
     status: Literal["queued", "running", "finished", "cancelled", "failed"]
     done: int = Field(description="Cells computed.")
     total: int = Field(description="Cells in the grid.")
