@@ -1,9 +1,11 @@
 // The stability-map panel: computed on demand by /api/stability-maps jobs (with progress), drawn
 // by GET /api/figures/stability-map/{job id}. Progressive: a coarse grid over the same axes
 // (about COARSE_CELLS cells, a small job of its own) is drawn first, then the full
-// grid replaces it. Finished job ids are cached per request; a newer compute stops the older
-// one (and cancels the jobs this tab started); a click on a cell sets the touchdown angle and
-// stiffness sliders.
+// grid replaces it. Each POST answers this tab's own ticket as the job's id (an identical request
+// of another tab shares the computation, never the ticket). Finished tickets are cached per
+// request; a newer compute stops the older one and withdraws its tickets (DELETE: the server
+// cancels a map only when no other tab holds a ticket of it); a click on a cell sets the
+// touchdown angle and stiffness sliders.
 
 import { requestJSON } from "./api.js";
 import { asShown } from "./panels.js";
@@ -46,14 +48,14 @@ export class StabilityMap {
   constructor({ onPick, onError }) {
     this.onPick = onPick;
     this.onError = onError;
-    this.cache = new Map(); // request JSON -> finished job id
+    this.cache = new Map(); // request JSON -> ticket (id) of its finished job
     this.el = document.getElementById("stability-map");
     this.progress = document.getElementById("map-progress");
     this.status = document.getElementById("map-status");
     this.button = document.getElementById("map-compute");
     this.marker = null;
     this.shown = null;
-    this.run = null; // the compute in progress: {key, controller, owned: Set of job ids}
+    this.run = null; // the compute in progress: {key, controller, owned: Set of its unfinished tickets}
     this.button.addEventListener("click", () => this.compute(this.params));
   }
 
@@ -91,7 +93,7 @@ export class StabilityMap {
     };
   }
 
-  /** Stop the compute in progress: its polling ends, and the jobs this tab started are cancelled. */
+  /** Stop the compute in progress: its polling ends, and its tickets of unfinished jobs are withdrawn. */
   stop() {
     const run = this.run;
     if (!run) return;
@@ -139,7 +141,7 @@ export class StabilityMap {
     }
   }
 
-  /** The id of the finished job of `body` (cached, or started and polled to the end). */
+  /** The ticket (id) of the finished job of `body` (cached, or posted and polled to the end). */
   async _job(run, body, what) {
     const key = JSON.stringify(body);
     const cached = this.cache.get(key);
@@ -148,11 +150,13 @@ export class StabilityMap {
     this.progress.hidden = false;
     this.progress.value = 0;
     this.status.textContent = `${what}: starting...`;
-    let started = 0;
-    // not aborted half-way (the job's id would be lost): a job started for a stopped run is cancelled
-    let job = await requestJSON("/api/stability-maps", { method: "POST", body, onStatus: (s) => { started = s; } });
-    if (started === 202) run.owned.add(job.id); // new: this tab's to cancel (200: shared with another request)
-    if (this.run !== run && started === 202) cancelJob(job.id);
+    // not aborted half-way (the ticket would be lost): a ticket posted for a stopped run is withdrawn
+    let job = await requestJSON("/api/stability-maps", { method: "POST", body });
+    run.owned.add(job.id); // this tab's own ticket (200 or 202): withdrawing it stops no other tab's map
+    if (this.run !== run) {
+      cancelJob(job.id);
+      this._alive(run);
+    }
     for (let lost = 0; job.status === "queued" || job.status === "running";) {
       this._alive(run);
       this.progress.value = job.total ? job.done / job.total : 0;
@@ -163,7 +167,7 @@ export class StabilityMap {
         job = await requestJSON(`/api/stability-maps/${encodeURIComponent(job.id)}`, { signal, onStatus: (s) => { code = s; } });
       } catch (err) {
         if (code !== 404 || lost++) throw err;
-        // cancelled elsewhere (an identical request of another tab that moved on): start it again
+        // expired on the server (dropped from its cache, or the server restarted): post it again
         job = await requestJSON("/api/stability-maps", { method: "POST", body, signal });
         run.owned.add(job.id);
       }
