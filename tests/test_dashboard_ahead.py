@@ -47,7 +47,7 @@ def test_the_next_step_is_drawn_ahead_and_shows_what_the_ordinary_path_draws(
     ahead = {key: page.evaluate(_PICTURE, key) for key in ("fig3", "fig4")}
     for key in ("fig3", "fig4"):
         assert page.evaluate(_SHOWS_ANSWER, key), f"{key} does not show the step's answer"
-        assert ahead[key]["static"], key  # drawn live, as a moving slider draws
+        assert not ahead[key]["static"] and ahead[key]["drag"] > 0, key  # interactive at once
     # the panel on screen is the swapped-in one; its old div is hidden, and the cursor is drawn
     # in the one on screen
     assert tab.js("getComputedStyle(document.getElementById('fig3-ahead')).visibility") == "hidden"
@@ -68,16 +68,11 @@ def test_the_next_step_is_drawn_ahead_and_shows_what_the_ordinary_path_draws(
     finally:
         other.close()
 
-    # settled: interactive again, the same picture, and a click on a panel seeks the 3D view
+    # settled: the same picture, and a click on a panel seeks the 3D view
     page.hover("#fig4")
-    page.wait_for_function(
-        "() => ['fig3', 'fig4'].every((k) => !document.getElementById(k)._context.staticPlot)",
-        timeout=20_000,
-    )
     for key in ("fig3", "fig4"):
         settled = page.evaluate(_PICTURE, key)
-        assert settled["drag"] > 0, key
-        for part in ("lines", "points", "ticks", "legend", "ranges"):
+        for part in ("lines", "points", "ticks", "legend", "ranges", "drag"):
             assert settled[part] == ahead[key][part], f"{key}: {part} changed when it settled"
     page.wait_for_function(f"() => walkerDashboard.renderedAll >= {seq}", timeout=30_000)
     for key in ("fig5", "fig6", "fig8"):  # off screen: drawn from the answer drawn ahead
@@ -128,3 +123,28 @@ def test_ahead_off_in_the_url_draws_nothing_ahead(browser, base_url):
         assert tab.js("document.getElementById('fig3-ahead')") is None
     finally:
         tab.close()
+
+
+def test_a_panel_resized_meanwhile_gets_its_step_drawn_again_at_the_new_size(tab):
+    page = tab.page
+    press(tab, "ArrowRight")
+    page.wait_for_function(_READY, timeout=30_000)
+    high = tab.js("document.getElementById('fig3').offsetHeight")
+    tab.js("document.getElementById('card-fig3').style.height = '300px'")  # as a heading wrapping
+    page.wait_for_function(
+        f"() => document.getElementById('fig3').offsetHeight < {high} - 20", timeout=10_000
+    )
+    page.wait_for_function(
+        _READY[:-1] + " && document.getElementById('fig3-ahead').offsetHeight === "
+        "document.getElementById('fig3').offsetHeight)",
+        timeout=30_000,
+    )
+    press(tab, "ArrowRight")
+    assert tab.js("walkerDashboard.timing.ahead") is True
+    fitted = tab.js(
+        "(() => { const el = document.getElementById('fig3');"
+        " return [el._fullLayout.height, el.getBoundingClientRect().height]; })()"
+    )
+    assert abs(fitted[0] - fitted[1]) < 1, fitted  # drawn at the size it is shown at
+    assert page.evaluate(_SHOWS_ANSWER, "fig3")
+    assert not tab.errors, tab.errors

@@ -1,7 +1,7 @@
-"""The panels while a slider moves ("live", issue 12's latency): drawn with Plotly's staticPlot
-(no drag and hover layers) from the step's own answer, then drawn interactive again once the
-slider settles, with the same picture; the panels off screen and the robustness readout follow
-once it settles. Headless Debian Chromium against a real server (tests/conftest.py)."""
+"""The panels while a slider moves ("live", issue 12's latency): the panels on screen are drawn
+from the step's own answer, interactive at once (hover, zoom, click to seek), and the settle
+does not draw them again; the panels off screen and the robustness readout follow once the
+slider settles. Headless Debian Chromium against a real server (tests/conftest.py)."""
 
 from __future__ import annotations
 
@@ -69,10 +69,9 @@ def tab(browser, base_url):
     t.close()
 
 
-def test_a_step_draws_its_answer_live_then_the_same_picture_interactive(tab):
+def test_a_step_draws_its_answer_interactive_and_the_settle_leaves_it(tab):
     page = tab.page
     before = {key: page.evaluate(_PICTURE, key) for key in ON_SCREEN}
-    assert not any(p["static"] for p in before.values())  # the page loads interactive
     tab.js("walkerDashboard.settleMs = 600000")  # settled by the pointer only (however slow)
     seq = _step(tab)
     assert tab.js("walkerDashboard.result.seq") == seq
@@ -81,21 +80,23 @@ def test_a_step_draws_its_answer_live_then_the_same_picture_interactive(tab):
     assert tab.js("walkerDashboard.result.params.stiffness") == pytest.approx(1000 * shown)
     live = {key: page.evaluate(_PICTURE, key) for key in ("fig3", "fig4")}
     for key, picture in live.items():
-        assert picture["static"] and picture["drag"] == 0, key  # drawn live
+        # interactive at once: never static, its drag layers there while the slider moves
+        assert not picture["static"] and picture["drag"] > 0, key
         assert page.evaluate(_SHOWS_ANSWER, key), f"{key} does not show the step's answer"
         assert picture["lines"] != before[key]["lines"], f"{key} still shows the old run"
-    # the pointer on a panel: the slider has settled, every panel is interactive again
-    page.hover("#fig4")
-    page.wait_for_function(
-        "() => ['fig3', 'fig4', 'fig7'].every((k) => !document.getElementById(k)._context"
-        ".staticPlot)",
-        timeout=20_000,
+    # count Plotly's redraws of the panels on screen from now on
+    tab.js(
+        "(() => { window.__redraws = 0; for (const k of ['fig3', 'fig4']) document"
+        ".getElementById(k).on('plotly_afterplot', () => { window.__redraws += 1; }); })()"
     )
+    page.hover("#fig4")  # the pointer on a panel: the slider has settled
+    page.wait_for_function(f"() => walkerDashboard.renderedAll >= {seq}", timeout=30_000)
+    page.wait_for_timeout(500)
+    assert tab.js("window.__redraws") == 0  # nothing on screen drawn again
     for key, picture in live.items():
         settled = page.evaluate(_PICTURE, key)
-        assert settled["drag"] > 0, key
-        for part in ("lines", "points", "ticks", "legend", "ranges"):
-            assert settled[part] == picture[part], f"{key}: the live {part} differ from Plotly's"
+        for part in ("lines", "points", "ticks", "legend", "ranges", "drag"):
+            assert settled[part] == picture[part], f"{key}: the {part} changed when it settled"
         assert page.evaluate(_SHOWS_ANSWER, key)
 
 
@@ -106,7 +107,6 @@ def test_panels_off_screen_and_the_robustness_follow_once_the_slider_settles(tab
     page.wait_for_function(f"() => walkerDashboard.renderedAll >= {seq}", timeout=30_000)
     for key in ("fig5", "fig6", "fig8"):
         assert page.evaluate(_SHOWS_ANSWER, key), f"{key} was not drawn after the slider settled"
-    assert not page.evaluate("document.getElementById('fig5')._context.staticPlot")
     page.wait_for_function(
         "() => /^max step down/.test(document.getElementById('robustness').textContent)",
         timeout=60_000,

@@ -16,7 +16,7 @@ const SAMPLE_DT = 0.005; // s, the run behind the scene and the panels
 const SLIDER_DEBOUNCE_MS = 15; // while a slider's thumb is dragged
 const GAITS_DEBOUNCE_MS = 250;
 const ROBUSTNESS_DEBOUNCE_MS = 300;
-const SETTLE_MS = 1000; // a slider is "settled" this long after its last step: panels interactive
+const SETTLE_MS = 1000; // a slider is "settled" this long after its last step
 const ROBUSTNESS_EXPERIMENTS = ["step_down", "push_forward", "push_backward"];
 
 // Exposed for the browser tests and for curious students (read-only use).
@@ -61,9 +61,8 @@ function flushURL() {
   if (pendingURL) { writeURL(pendingURL); pendingURL = null; }
 }
 
-// While a slider moves, the panels are drawn without their interactive layers and the
-// robustness readout (seconds of server CPU) waits; SETTLE_MS after the last step, or as soon
-// as the pointer enters a panel, the panels become interactive again.
+// While a slider moves, the panels off screen and the robustness readout (seconds of server
+// CPU) wait; SETTLE_MS after the last step, or as soon as the pointer enters a panel, they follow.
 function sliding() {
   lastSlide = performance.now();
   // the gaits and robustness of the previous step are obsolete: drawing Figure 7 with them

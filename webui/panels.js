@@ -9,10 +9,9 @@ const CONFIG = {
   modeBarButtonsToRemove: ["lasso2d", "select2d"],
 };
 const PROJECTOR = { font: 17, line: 1.9, marker: 1.5 };
-// While a slider moves the panels are drawn "live": Plotly's staticPlot (the same picture
-// without the drag and hover layers, about 15 ms less for Figure 3's three subplots); they are
-// drawn interactive again once the slider settles (Panels.setLive(false)).
-const LIVE_CONFIG = { staticPlot: true };
+// The panels are always drawn interactive (hover, zoom, click to seek). Drawing them static
+// while a slider moves (Plotly's staticPlot) saved about 4 ms a panel, but each switch of the
+// config makes Plotly plot anew (about 75 ms a panel): the first step and the settle paid it.
 
 /** The title of a figure, split into its name and the outcome note "(fell at t = ...)". */
 export function splitTitle(text) {
@@ -80,14 +79,13 @@ export class Panels {
     this.lastIndex = -1;
     this.bound = new WeakSet(); // plot divs with our Plotly event handlers
     this.marks = new WeakMap(); // plot div -> its cursor marks
-    this.configs = new WeakMap(); // plot div -> the name of the Plotly config it was drawn with
+    this.configured = new WeakSet(); // plot divs Plotly has its config for
     // The next step drawn ahead (see prepare): key -> a hidden plot div over the panel's, drawn
     // with the figure a predicted step will show; swapIn() shows them at once.
     this.spares = {};
     this.ready = null; // {token, figures, cursor, keys}: what the spare divs hold
     this.projector = false;
-    this.live = false; // a slider is moving: draw without the interactive layers
-    this.drawnLive = new Set(); // keys last drawn live (drawn again when the slider settles)
+    this.live = false; // a slider is moving: the panels off screen wait until it settles
     this.visible = new Set();
     this.waiting = new Set(); // keys whose latest figure is not drawn yet
     this.idleHandle = 0;
@@ -137,15 +135,11 @@ export class Panels {
     await this._draw(key);
   }
 
-  /** Live (a slider moves): panels are drawn static. Leaving it draws every panel drawn live
-   *  again, interactive (hover, zoom, click to seek): the panels on screen at once, the rest
-   *  when idle. */
+  /** Live (a slider moves): the panels off screen wait. Leaving it draws them, when idle. */
   setLive(on) {
     if (this.live === on) return;
     this.live = on;
     if (on) return;
-    for (const key of this.drawnLive) this.waiting.add(key);
-    for (const key of FIGURES) if (this.visible.has(key) && this.waiting.has(key)) this._draw(key);
     if (this.allDone && !this.idleHandle) this.idleHandle = requestIdleCallback(this._step, { timeout: 500 });
     this._drainWhenIdle();
   }
@@ -165,8 +159,7 @@ export class Panels {
     const el = document.getElementById(key);
     const fig = this.figures[key];
     this._title(key, fig);
-    if (this.live) this.drawnLive.add(key); else this.drawnLive.delete(key);
-    await this._plot(el, key, fig, this.live);
+    await this._plot(el, key, fig);
     this.drawn[key] = fig;
     this._bind(el, key);
     this._place(key, this._index());
@@ -186,15 +179,13 @@ export class Panels {
     }
   }
 
-  /** Plotly.react into a plot div; the config goes along only when it changes (Plotly then
-   *  plots anew): comparing it costs about 3 ms a panel. */
-  _plot(el, key, fig, live) {
+  /** Plotly.react into a plot div; the config goes along with the first draw only: comparing
+   *  it again costs about 3 ms a panel. */
+  _plot(el, key, fig) {
     const shown = dashboardFigure(fig, this.projector);
-    const name = live ? "live" : "interactive";
-    if (this.configs.get(el) === name) return Plotly.react(el, shown.data, shown.layout);
-    this.configs.set(el, name);
-    const config = live ? { ...CONFIG, ...LIVE_CONFIG }
-      : { ...CONFIG, toImageButtonOptions: { format: "png", filename: `walker-${key}`, scale: 2 } };
+    if (this.configured.has(el)) return Plotly.react(el, shown.data, shown.layout);
+    this.configured.add(el);
+    const config = { ...CONFIG, toImageButtonOptions: { format: "png", filename: `walker-${key}`, scale: 2 } };
     return Plotly.react(el, shown.data, shown.layout, config);
   }
 
@@ -207,7 +198,7 @@ export class Panels {
   }
 
   /** Draw, ahead of a step the user is likely to take next, what it will show: the panels on
-   *  screen into hidden plot divs of the same size (live, as a moving slider draws them).
+   *  screen into hidden plot divs of the same size.
    *  Resolves true when they are ready for swapIn(token); false if superseded (a render, a
    *  newer prepare, the projector) or nothing is on screen. */
   async prepare(token, figures, cursor) {
@@ -221,11 +212,20 @@ export class Panels {
       const front = document.getElementById(key);
       const spare = this._spare(key, front);
       if (!spare) { this.ready = null; return false; }
-      await this._plot(spare, key, figures[key], true);
+      await this._plot(spare, key, figures[key]);
       if (this.ready !== job) return false;
     }
     job.done = true;
     return true;
+  }
+
+  /** A panel changed size (a card heading wrapping onto a second line, a window resize): what
+   *  was drawn ahead is drawn again at the new size. */
+  _prepareAgain() {
+    const job = this.ready;
+    if (!job) return;
+    this.ready = null;
+    this.prepare(job.token, job.figures, job.cursor);
   }
 
   /** The hidden plot div over a panel's, sized as the panel's (null if the panel is hidden). */
@@ -244,7 +244,7 @@ export class Panels {
                                  width: `${w}px`, height: `${h}px` });
     if (spare._fullLayout && (Math.abs(spare._fullLayout.width - w) >= 1 || Math.abs(spare._fullLayout.height - h) >= 1)) {
       Plotly.purge(spare); // drawn at another size: plot it anew at this one
-      this.configs.delete(spare);
+      this.configured.delete(spare);
     }
     return spare;
   }
@@ -285,7 +285,6 @@ export class Panels {
       this.spares[key] = front;
       for (const obs of [this.observer, this.resizer]) { obs.unobserve(front); obs.observe(spare); }
       this.waiting.delete(key);
-      this.drawnLive.add(key);
       this.drawn[key] = job.figures[key];
       this._title(key, job.figures[key]);
       this._bind(spare, key);
@@ -338,7 +337,7 @@ export class Panels {
       if (!this.drawn[el.id] || !el._fullLayout) continue;
       const { width, height } = e.contentRect;
       if (Math.abs(width - el._fullLayout.width) < 1 && Math.abs(height - el._fullLayout.height) < 1) continue;
-      this.ready = null; // drawn ahead at the old size
+      this._prepareAgain(); // drawn ahead at the old size
       Plotly.Plots.resize(el);
     }
   }
