@@ -126,6 +126,9 @@ def test_ahead_off_in_the_url_draws_nothing_ahead(browser, base_url):
 
 
 def test_a_panel_resized_meanwhile_gets_its_step_drawn_again_at_the_new_size(tab):
+    """Two changes of a panel's size: its card resized after the step was drawn ahead, and the
+    step's own heading wrapping onto a second line (its outcome note is longer) when it is
+    shown. The step is drawn ahead at the size it is then shown at: no second draw."""
     page = tab.page
     press(tab, "ArrowRight")
     page.wait_for_function(_READY, timeout=30_000)
@@ -135,16 +138,22 @@ def test_a_panel_resized_meanwhile_gets_its_step_drawn_again_at_the_new_size(tab
         f"() => document.getElementById('fig3').offsetHeight < {high} - 20", timeout=10_000
     )
     page.wait_for_function(
-        _READY[:-1] + " && document.getElementById('fig3-ahead').offsetHeight === "
-        "document.getElementById('fig3').offsetHeight)",
+        _READY[:-1] + " && document.getElementById('fig3-ahead')._fullLayout.height "
+        f"< {high} - 20)",
         timeout=30_000,
     )
+    ahead = tab.js(
+        "(() => { const el = document.getElementById('fig3-ahead'); el.dataset.probe = 'ahead';"
+        " return el._fullLayout.height; })()"
+    )
+    lines = tab.js("document.getElementById('fig3-title').offsetHeight")
     press(tab, "ArrowRight")
     assert tab.js("walkerDashboard.timing.ahead") is True
-    fitted = tab.js(
-        "(() => { const el = document.getElementById('fig3');"
-        " return [el._fullLayout.height, el.getBoundingClientRect().height]; })()"
-    )
-    assert abs(fitted[0] - fitted[1]) < 1, fitted  # drawn at the size it is shown at
+    assert tab.js("document.getElementById('fig3').dataset.probe") == "ahead"
+    assert tab.js("document.getElementById('fig3-title').offsetHeight") > lines  # it wrapped
+    shown = tab.js("document.getElementById('fig3').getBoundingClientRect().height")
+    assert abs(ahead - shown) < 1, (ahead, shown)  # drawn ahead at the size it is shown at
+    fitted = tab.js("document.getElementById('fig3')._fullLayout.height")
+    assert abs(fitted - shown) < 1, (fitted, shown)
     assert page.evaluate(_SHOWS_ANSWER, "fig3")
     assert not tab.errors, tab.errors

@@ -8,6 +8,7 @@ so nothing here depends on timing or on the real computation."""
 
 from __future__ import annotations
 
+import os
 import re
 import threading
 import time
@@ -16,7 +17,7 @@ import httpx
 import pytest
 
 from server import api
-from server.api import limits
+from server.api import jobs, limits
 from server.api.jobs import MapJobs, TooManyTickets, job_id
 from server.api.schemas import StabilityMapRequest
 from server.app import create_app
@@ -305,6 +306,31 @@ def test_the_last_withdrawal_in_either_worker_cancels_the_job(workers, tmp_path)
     assert job.status == "cancelled"
     assert a.get(ticket_a) is None and b.get(ticket_a) is None
     assert list(tmp_path.glob("*.ticket")) == []
+
+
+def test_cancel_markers_are_swept_once_old(workers, tmp_path):
+    a, b, stand_in = workers
+    job, ticket, _ = a.submit(REQUEST)
+    _until(lambda: job.done == 1)
+    assert b.withdraw(ticket).status == "cancelled"  # a marker file for a's runner
+    _wait(job)
+    assert a.get(ticket) is None and b.get(ticket) is None
+    marker = tmp_path / f"{job.id}.cancel"
+    assert marker.exists()
+    other = StabilityMapRequest.model_validate({**BODY, "energy": 800.0})
+    fresh, fresh_ticket, _ = b.submit(other)  # a sweep: the marker is too young to go
+    assert marker.exists()
+    b.withdraw(fresh_ticket)
+    _wait(fresh)
+    old = time.time() - jobs.CANCEL_MARKER_SECONDS - 1
+    os.utime(marker, (old, old))
+    (tmp_path / f"{job.id}.json").write_text("{}")  # a view published after the cancel
+    third = StabilityMapRequest.model_validate({**BODY, "energy": 790.0})
+    a.submit(third)
+    assert job.id not in a._jobs  # a's own cancelled job goes with its marker
+    assert not marker.exists() and not (tmp_path / f"{job.id}.json").exists()
+    assert (tmp_path / f"{job_id(other)}.cancel").exists()  # young: kept
+    stand_in.gate.set()
 
 
 def test_the_ticket_bound_counts_every_workers_tickets(workers):

@@ -91,6 +91,6 @@ export class StepAhead {
     if (this.inflight) this.inflight.abort();
     this.inflight = null;
     this.answer = null;
-    this.panels.ready = null;
+    this.panels.discardAhead();
   }
 }

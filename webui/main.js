@@ -404,9 +404,8 @@ async function main() {
   branches = new GaitBranches({ onPick: (p) => controls.set(p, "branches"), onError: showMessage });
   controls = new Controls($("sliders"), defaults.fields, (params, source) => {
     pushes.clear(); // a new run: its pushes start again
-    if (source !== "slider") ahead.forget();
     if (source === "slider") { pendingURL = params; sliding(); }
-    else { pendingURL = null; writeURL(params); }
+    else { ahead.forget(); pendingURL = null; writeURL(params); }
     map.setParams(params);
     branches.setParams(params);
     // the debounce gathers a drag's burst of input events; a key press is one step: at once,

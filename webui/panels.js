@@ -210,13 +210,18 @@ export class Panels {
       await new Promise((resolve) => requestIdleCallback(resolve, { timeout: 50 }));
       if (this.ready !== job) return false;
       const front = document.getElementById(key);
-      const spare = this._spare(key, front);
+      const spare = this._spare(key, front, figures[key]);
       if (!spare) { this.ready = null; return false; }
       await this._plot(spare, key, figures[key]);
       if (this.ready !== job) return false;
     }
     job.done = true;
     return true;
+  }
+
+  /** Forget what was drawn ahead (the prediction changed): a prepare under way stops. */
+  discardAhead() {
+    this.ready = null;
   }
 
   /** A panel changed size (a card heading wrapping onto a second line, a window resize): what
@@ -228,8 +233,22 @@ export class Panels {
     this.prepare(job.token, job.figures, job.cursor);
   }
 
-  /** The hidden plot div over a panel's, sized as the panel's (null if the panel is hidden). */
-  _spare(key, front) {
+  /** The place and size a panel's plot will have with fig's heading (a longer note can wrap
+   *  the heading onto another line): the heading is set and put back within this task, so
+   *  nothing of it is painted. */
+  _placeWith(key, front, fig) {
+    const title = document.getElementById(`${key}-title`);
+    const shown = title ? Array.from(title.childNodes) : [];
+    if (title) this._title(key, fig);
+    const { width, height } = front.getBoundingClientRect();
+    const place = { left: front.offsetLeft, top: front.offsetTop, width, height };
+    if (title) title.replaceChildren(...shown);
+    return place;
+  }
+
+  /** The hidden plot div over a panel's, sized as the panel's will be when it shows fig (null
+   *  if the panel is hidden). */
+  _spare(key, front, fig) {
     let spare = this.spares[key];
     if (!spare || !spare.isConnected) {
       spare = this.spares[key] = document.createElement("div");
@@ -238,10 +257,9 @@ export class Panels {
       spare.setAttribute("aria-hidden", "true");
       front.parentNode.appendChild(spare);
     }
-    const { width: w, height: h } = front.getBoundingClientRect();
+    const { left, top, width: w, height: h } = this._placeWith(key, front, fig);
     if (!w || !h) return null;
-    Object.assign(spare.style, { left: `${front.offsetLeft}px`, top: `${front.offsetTop}px`,
-                                 width: `${w}px`, height: `${h}px` });
+    Object.assign(spare.style, { left: `${left}px`, top: `${top}px`, width: `${w}px`, height: `${h}px` });
     if (spare._fullLayout && (Math.abs(spare._fullLayout.width - w) >= 1 || Math.abs(spare._fullLayout.height - h) >= 1)) {
       Plotly.purge(spare); // drawn at another size: plot it anew at this one
       this.configured.delete(spare);
@@ -255,15 +273,17 @@ export class Panels {
   swapIn(token) {
     const job = this.ready;
     if (!job || !job.done || job.token !== token) return null;
+    this.ready = null;
+    for (const key of job.keys) this._title(key, job.figures[key]); // before sizes are compared
     for (const key of job.keys) {
       const front = document.getElementById(key), spare = this.spares[key];
-      if (!front || !spare || !spare._fullLayout || front.offsetWidth !== spare.offsetWidth
-          || front.offsetHeight !== spare.offsetHeight) {
-        this.ready = null;
+      const size = front && front.getBoundingClientRect();
+      if (!front || !spare || !spare._fullLayout || Math.abs(size.width - spare._fullLayout.width) >= 1
+          || Math.abs(size.height - spare._fullLayout.height) >= 1) {
+        for (const k of job.keys) if (this.drawn[k]) this._title(k, this.drawn[k]);
         return null;
       }
     }
-    this.ready = null;
     this.cursor = job.cursor;
     this.lastIndex = -1;
     for (const key of FIGURES) {
@@ -286,7 +306,6 @@ export class Panels {
       for (const obs of [this.observer, this.resizer]) { obs.unobserve(front); obs.observe(spare); }
       this.waiting.delete(key);
       this.drawn[key] = job.figures[key];
-      this._title(key, job.figures[key]);
       this._bind(spare, key);
       this._place(key, this._index());
     }

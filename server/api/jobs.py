@@ -17,7 +17,8 @@ At most `max_active` jobs are queued or running at once; finished ones are kept 
 computed. Jobs live in the memory of the server process that runs them; with `shared_dir` (set
 by `walker serve --workers N > 1`) every worker also mirrors its jobs' state to `<id>.json`
 there, so any worker can report progress, return the result, or cancel a job (through a
-`<id>.cancel` marker file, which also marks it deleted) that another worker runs. Tickets are
+`<id>.cancel` marker file, which also marks it deleted, swept `CANCEL_MARKER_SECONDS` later) that
+another worker runs. Tickets are
 then one empty file each, `<ticket>.ticket`, issued and withdrawn under a lock on the directory
 (`flock`), so that any worker accepts any worker's ticket and the last withdrawal, wherever it
 happens, cancels the job.
@@ -58,6 +59,7 @@ _WRITE_INTERVAL = 0.25  # s between progress writes to the shared directory
 _SECRET_BYTES = 12  # random bytes of a ticket: secrets.token_urlsafe(12), 16 characters
 _TICKET = re.compile(r"([0-9a-f]{20})\.([A-Za-z0-9_-]{16})")  # <job id>.<secret>
 _TICKET_SUFFIX = ".ticket"
+CANCEL_MARKER_SECONDS = 600.0  # a cancelled job's marker (and view) is swept after this long
 
 
 class TooManyJobs(Exception):
@@ -359,6 +361,7 @@ class MapJobs:
             self._jobs[jid] = job
             self._jobs.move_to_end(jid)
             self._prune()
+            self._sweep_cancelled()
             self._publish(job)
             executor = self._pool()
         thread = threading.Thread(target=self._run, args=(job, executor), daemon=True,
@@ -571,6 +574,28 @@ class MapJobs:
         with self._lock:
             self._prune()
         self._publish(job)
+
+    def _sweep_cancelled(self, now: float | None = None) -> None:
+        """Remove the marker files (and any view left beside them) of jobs cancelled more than
+        `CANCEL_MARKER_SECONDS` ago, so that they do not pile up in the shared directory (the
+        locks are held). By then the worker that ran such a job has long seen its marker and
+        stopped; a new job of the same request removes its marker when it starts."""
+        if self.shared_dir is None:
+            return
+        now = time.time() if now is None else now
+        for marker in self.shared_dir.glob("*.cancel"):
+            jid = marker.stem
+            job = self._jobs.get(jid)
+            with contextlib.suppress(OSError):
+                if (job is not None and job.status in ACTIVE
+                        or now - marker.stat().st_mtime < CANCEL_MARKER_SECONDS):
+                    continue
+                if job is not None:  # this worker's, cancelled through the marker long ago
+                    del self._jobs[jid]
+                    self._tickets.drop(jid)
+                    job.deleted = True
+                self._path(jid, ".json").unlink(missing_ok=True)
+                marker.unlink()
 
     def _prune(self) -> None:
         """Drop the least recently used finished jobs beyond `max_finished` or the byte budget
