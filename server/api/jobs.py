@@ -587,8 +587,11 @@ class MapJobs:
             jid = marker.stem
             job = self._jobs.get(jid)
             with contextlib.suppress(OSError):
-                if (job is not None and job.status in ACTIVE
-                        or now - marker.stat().st_mtime < CANCEL_MARKER_SECONDS):
+                if (
+                    job is not None
+                    and job.status in ACTIVE
+                    or now - marker.stat().st_mtime < CANCEL_MARKER_SECONDS
+                ):
                     continue
                 if job is not None:  # this worker's, cancelled through the marker long ago
                     del self._jobs[jid]
