@@ -1,10 +1,10 @@
 """The REST API under /api/ (plus the offline docs page at /docs): thin routes, one module per
 resource (`meta`, `simulate`, `gaits`, `robustness`, `branches`, `maps`), that validate with the
-models in `schemas`, call `walker_core` off the event loop (`runtime`: thread pool, caches, map
-jobs in `jobs`), and encode with orjson (`encoding`). `errors` turns every bad request into a 4xx
-naming the field; `limits` holds every bound. Exposes `mount(app)`, `lifespan(app)` and
-`runtime(app)`; imports nothing
-from `server.dashboard`, `server.report` or `server.cli`.
+models in `schemas`, call `walker_core` off the event loop (`runtime`: thread pools, the
+analysis threads taking turns between clients in `fair`, caches, map jobs in `jobs`), and
+encode with orjson (`encoding`). `errors` turns every bad request into a 4xx naming the field;
+`limits` holds every bound. Exposes `mount(app)`, `lifespan(app)` and `runtime(app)`; imports
+nothing from `server.dashboard`, `server.report` or `server.cli`.
 """
 
 from __future__ import annotations

@@ -14,7 +14,7 @@ from walker_core import WalkerParams
 from walker_core.continuation import branches_along
 
 from .encoding import ORJSONResponse, dumps
-from .errors import VALIDATION_ERRORS
+from .errors import ANALYSES_BUSY, VALIDATION_ERRORS
 from .runtime import Runtime, runtime
 from .schemas import BranchesRequest, BranchesResponse
 
@@ -47,12 +47,15 @@ def cached_branches(rt: Runtime, req: BranchesRequest) -> bytes:
 
 
 @router.post(
-    "/branches", response_model=BranchesResponse, tags=["gaits"], responses=VALIDATION_ERRORS
+    "/branches",
+    response_model=BranchesResponse,
+    tags=["gaits"],
+    responses=VALIDATION_ERRORS | ANALYSES_BUSY,
 )
 async def branches_route(body: BranchesRequest, request: Request) -> Response:
     """Every walking gait branch along `parameter` in [low, high] at the other parameters given,
     with stability and bifurcations (fold, period_doubling, neimark_sacker, symmetry_breaking,
     branch_point) and where each branch ends."""
     rt = runtime(request.app)
-    content = await rt.analyse(cached_branches, rt, body)
+    content = await rt.analyse(request, cached_branches, rt, body)
     return Response(content, media_type="application/json")

@@ -15,7 +15,7 @@ from walker_core import WalkerParams, simulate
 
 from . import limits as L
 from .encoding import ORJSONResponse, dumps
-from .errors import VALIDATION_ERRORS
+from .errors import ANALYSES_BUSY, VALIDATION_ERRORS
 from .runtime import Runtime, runtime
 from .schemas import GaitsRequest, GaitsResponse
 
@@ -56,11 +56,16 @@ def _cached_gaits(rt: Runtime, req: GaitsRequest) -> bytes:
     return body
 
 
-@router.post("/gaits", response_model=GaitsResponse, tags=["gaits"], responses=VALIDATION_ERRORS)
+@router.post(
+    "/gaits",
+    response_model=GaitsResponse,
+    tags=["gaits"],
+    responses=VALIDATION_ERRORS | ANALYSES_BUSY,
+)
 async def gaits_route(body: GaitsRequest, request: Request) -> Response:
     """The periodic gaits at these parameters, walking (fixed points of the step map from VLO to
     VLO) and running (of the map from flight apex to flight apex), with their multipliers and
     stability; optionally which one the default start converges to."""
     rt = runtime(request.app)
-    content = await rt.analyse(_cached_gaits, rt, body)
+    content = await rt.analyse(request, _cached_gaits, rt, body)
     return Response(content, media_type="application/json")

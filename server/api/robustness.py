@@ -13,7 +13,7 @@ import walker_core
 from walker_core import WalkerParams
 
 from .encoding import ORJSONResponse, dumps
-from .errors import VALIDATION_ERRORS
+from .errors import ANALYSES_BUSY, VALIDATION_ERRORS
 from .runtime import Runtime, runtime
 from .schemas.robustness import RobustnessRequest, RobustnessResponse
 
@@ -57,12 +57,12 @@ def _cached(rt: Runtime, req: RobustnessRequest) -> bytes:
 
 @router.post(
     "/robustness", response_model=RobustnessResponse, tags=["robustness"],
-    responses=VALIDATION_ERRORS,
+    responses=VALIDATION_ERRORS | ANALYSES_BUSY,
 )  # fmt: skip
 async def robustness_route(body: RobustnessRequest, request: Request) -> Response:
     """How large a disturbance the gait survives (60 s without falling, reversing or tripping):
     the largest step down / up (m) and push (m/s), to 1e-4, and the survival probability over
     seeded rough grounds. About 0.1-1 s per request; identical requests are cached."""
     rt = runtime(request.app)
-    content = await rt.analyse(_cached, rt, body)
+    content = await rt.analyse(request, _cached, rt, body)
     return Response(content, media_type="application/json")

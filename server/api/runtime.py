@@ -1,5 +1,6 @@
 """The API's per-app resources: the thread pools for simulations and for analyses (gait searches,
-branches, robustness: apart, so analyses never hold every simulation thread), the caches
+branches, robustness: apart, so analyses never hold every simulation thread; the analysis
+threads take turns between clients, `fair`), the caches
 (bounded by the bytes they hold), the budget of response bytes in flight and the stability-map
 jobs (`Runtime`), created lazily per app (`runtime(app)`) so that routes work
 in an app whose lifespan was not run; `lifespan(app)` warms them up and shuts them down.
@@ -14,13 +15,14 @@ from concurrent.futures import ThreadPoolExecutor
 from contextlib import asynccontextmanager
 from typing import Any, TypeVar
 
-from fastapi import FastAPI
+from fastapi import FastAPI, HTTPException, Request
 
 import walker_core
 from walker_core import Trajectory, WalkerParams, simulate
 
 from . import limits as L
 from .cache import LRUCache, held_bytes
+from .fair import ClientBusy, FairPool
 from .flow import ResponseBudget
 from .jobs import SHARED_DIR_ENV, MapJobs
 
@@ -32,7 +34,7 @@ class Runtime:
 
     def __init__(self) -> None:
         self.threads = ThreadPoolExecutor(L.SIMULATION_THREADS, thread_name_prefix="walker-sim")
-        self.analyses = ThreadPoolExecutor(L.ANALYSIS_THREADS, thread_name_prefix="walker-analysis")
+        self.analyses = FairPool(L.ANALYSIS_THREADS, L.MAX_ANALYSES_PER_CLIENT, "walker-analysis")
         self.simulations: LRUCache[Trajectory] = LRUCache(
             L.CACHE_MAX_ENTRIES, L.CACHE_MAX_BYTES, held_bytes
         )
@@ -47,14 +49,26 @@ class Runtime:
         """fn(*args) on a simulation thread (milliseconds of work)."""
         return await asyncio.get_running_loop().run_in_executor(self.threads, fn, *args)
 
-    async def analyse(self, fn: Callable[..., T], *args: Any) -> T:
-        """fn(*args) on an analysis thread (a gait search, branches, robustness: up to seconds)."""
-        return await asyncio.get_running_loop().run_in_executor(self.analyses, fn, *args)
+    async def analyse(self, request: Request, fn: Callable[..., T], *args: Any) -> T:
+        """fn(*args) on an analysis thread (a gait search, branches, robustness: up to seconds),
+        in the turn of the client that sent `request` (its address); 429 if that client has
+        `MAX_ANALYSES_PER_CLIENT` analyses queued or running already."""
+        try:
+            future = self.analyses.submit(client_of(request), fn, *args)
+        except ClientBusy as exc:
+            raise HTTPException(429, str(exc)) from exc
+        return await asyncio.wrap_future(future)
 
     def close(self) -> None:
         self.maps.shutdown()
         self.threads.shutdown(wait=True, cancel_futures=True)
         self.analyses.shutdown(wait=True, cancel_futures=True)
+
+
+def client_of(request: Request) -> str:
+    """Whose turn a request's analysis waits for: its client's address (behind a proxy or a NAT
+    every client is the proxy's; then the analyses are first come, first served)."""
+    return request.client.host if request.client is not None else "unknown"
 
 
 def runtime(app: FastAPI) -> Runtime:

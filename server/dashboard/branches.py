@@ -19,6 +19,7 @@ from .. import figures
 from ..api import limits as L
 from ..api.branches import cached_branches
 from ..api.encoding import dumps
+from ..api.errors import ANALYSES_BUSY
 from ..api.runtime import Runtime, runtime
 from ..api.schemas import BranchesRequest, ErrorResponse
 
@@ -83,7 +84,10 @@ def mount(app: FastAPI) -> None:
         "/api/figures/branches",
         tags=["dashboard"],
         summary="Bifurcation diagram of the gait branches along one parameter (Plotly JSON)",
-        responses={422: {"model": ErrorResponse, "description": "A bad body or query field."}},
+        responses={
+            422: {"model": ErrorResponse, "description": "A bad body or query field."},
+            **ANALYSES_BUSY,
+        },
     )
     async def branches_figure_route(
         req: BranchesRequest, request: Request, marker: Marker = None, quantity: Quantity = "y"
@@ -93,5 +97,5 @@ def mount(app: FastAPI) -> None:
         axis spanning low..high, `marker` as a vertical line named "current value";
         `layout.meta` holds the request, the branch count and the bifurcations."""
         rt = runtime(request.app)
-        body = await rt.analyse(branches_figure, rt, req, quantity, marker)
+        body = await rt.analyse(request, branches_figure, rt, req, quantity, marker)
         return Response(body, media_type="application/json")

@@ -23,6 +23,7 @@ from walker_core import WalkerParams, find_gaits, gait_of
 from .. import figures
 from ..api import limits as L
 from ..api.encoding import ORJSONResponse
+from ..api.errors import ANALYSES_BUSY
 from ..api.runtime import runtime
 from ..api.schemas import ErrorResponse, SimulateRequest, StabilityMapResult
 from ..api.simulate import run_simulation
@@ -212,12 +213,13 @@ def mount(app: FastAPI) -> None:
         "/api/figures/gaits",
         tags=["dashboard"],
         summary="Periodic gaits, the one the run converges to, Figure 7 around it",
+        responses=ANALYSES_BUSY,
     )
     async def gaits_route(
         req: SimulateRequest, request: Request, px: int = PIXELS_QUERY
     ) -> Response:
         try:  # a gait search: an analysis thread, not one of Starlette's 40
-            body = await runtime(request.app).analyse(_gaits_answer, req, px)
+            body = await runtime(request.app).analyse(request, _gaits_answer, req, px)
         except ValueError as exc:
             raise HTTPException(422, str(exc)) from exc
         return Response(body, media_type="application/json")
