@@ -333,6 +333,49 @@ def test_cancel_markers_are_swept_once_old(workers, tmp_path):
     stand_in.gate.set()
 
 
+def test_pruning_an_old_job_leaves_another_workers_newer_job_of_the_request_alone(tmp_path):
+    """a's job of REQUEST fails; b starts it again; a's cache then drops its failed job: b's
+    job keeps its view and its tickets."""
+    gate, failed = threading.Event(), threading.Event()
+
+    def runner(request, executor, progress, cancel):
+        if request != REQUEST:
+            return {"cells": [], "energy": request.energy}
+        if not failed.is_set():
+            failed.set()
+            raise RuntimeError("the first run of REQUEST fails")
+        progress(1, 6)
+        while not gate.wait(0.01):
+            if cancel.is_set():
+                raise RuntimeError("cancelled")
+        return {"cells": [[1.0, 2.0]] * 3, "energy": request.energy}
+
+    a, b = (
+        MapJobs(workers=1, max_active=2, max_finished=1, runner=runner, shared_dir=tmp_path)
+        for _ in range(2)
+    )
+    try:
+        old, _, _ = a.submit(REQUEST)
+        _wait(old)
+        assert old.status == "failed"
+        newer, ticket, new = b.submit(REQUEST)
+        assert new and newer is not old
+        _until(lambda: newer.done == 1)
+        other, _, _ = a.submit(StabilityMapRequest.model_validate({**BODY, "energy": 800.0}))
+        _wait(other)
+        _until(lambda: old.id not in a._jobs)  # a's failed job pruned (max_finished=1)
+        assert (tmp_path / f"{newer.id}.json").exists()
+        for worker in (a, b):
+            assert worker.get(ticket).status == "running", worker
+        gate.set()
+        _wait(newer)
+        _until(lambda: a.get(ticket).status == "finished")
+    finally:
+        gate.set()
+        a.shutdown()
+        b.shutdown()
+
+
 def test_the_ticket_bound_counts_every_workers_tickets(workers):
     a, b, _ = workers
     a.submit(REQUEST)

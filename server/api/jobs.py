@@ -191,6 +191,7 @@ class Job:
     cancel: _Cancel = field(default_factory=lambda: _Cancel(None))
     result_bytes: int = 0  # length of the encoded result (the finished-maps budget)
     deleted: bool = False  # DELETEd: forgotten, never published again
+    owner: str = field(default_factory=lambda: secrets.token_hex(8))  # in its shared-dir view
 
     def view(self, ticket: str) -> dict[str, Any]:
         """The MapJob response body for the holder of `ticket` (its `id`)."""
@@ -299,7 +300,7 @@ class MapJobs:
             return
         tmp = path.with_suffix(f".{os.getpid()}.{threading.get_ident()}.tmp")
         try:
-            tmp.write_bytes(dumps(job.view(job.id)))
+            tmp.write_bytes(dumps({**job.view(job.id), "owner": job.owner}))
             os.replace(tmp, path)
         except OSError:  # a full or vanished directory only costs the other workers the view
             with contextlib.suppress(OSError):
@@ -571,7 +572,7 @@ class MapJobs:
                 job.result_bytes = len(dumps(result))
                 job.done = job.total
                 job.status = "finished"
-        with self._lock:
+        with self._lock, self._workers_lock():
             self._prune()
         self._publish(job)
 
@@ -600,9 +601,22 @@ class MapJobs:
                 self._path(jid, ".json").unlink(missing_ok=True)
                 marker.unlink()
 
+    def _superseded(self, job: Job) -> bool:
+        """Whether another worker has started a newer job of job's request (after this one
+        failed or was cancelled): the view in the shared directory is then that worker's."""
+        path = self._path(job.id, ".json")
+        if path is None:
+            return False
+        try:
+            owner = json.loads(path.read_bytes()).get("owner")
+        except (OSError, ValueError, AttributeError):
+            return False
+        return owner is not None and owner != job.owner
+
     def _prune(self) -> None:
-        """Drop the least recently used finished jobs beyond `max_finished` or the byte budget
-        (the lock is held)."""
+        """Drop the least recently used finished jobs beyond `max_finished` or the byte budget,
+        with their tickets and files unless a newer job of the request has them (the locks are
+        held)."""
         done = [j for j in self._jobs.values() if j.status not in ACTIVE]
         held = sum(j.result_bytes for j in done)
         drop = []
@@ -613,6 +627,8 @@ class MapJobs:
             held -= j.result_bytes
         for j in drop:
             del self._jobs[j.id]
+            if self._superseded(j):  # the tickets and files are the newer job's
+                continue
             self._tickets.drop(j.id)
             for suffix in (".json", ".cancel"):
                 path = self._path(j.id, suffix)
