@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import asyncio
 import threading
+import time
 
 import httpx
 import pytest
@@ -168,3 +169,47 @@ async def test_a_client_with_too_many_analyses_gets_a_429_and_others_do_not(app,
             release.set()
         assert (await asyncio.wait_for(theirs, 60)).status_code == 200
         assert [x.status_code for x in await asyncio.gather(*asked)] == [200, 200]
+
+
+def test_an_analysis_whose_client_went_away_never_runs(base_url, monkeypatch):
+    """A real server (uvicorn): a request that waits for an analysis thread and is given up
+    (a tab that moved on aborts it) leaves the queue without running."""
+    release, entered = threading.Event(), threading.Semaphore(0)
+    original, started = branches_module.run_branches, []
+
+    def held(*args, **kwargs):
+        entered.release()
+        release.wait(60)
+        return original(*args, **kwargs)
+
+    def recorded(rt, body):
+        started.append(body.low)
+        return cached(rt, body)
+
+    cached = branches_module.cached_branches
+    monkeypatch.setattr(branches_module, "run_branches", held)
+    monkeypatch.setattr(branches_module, "cached_branches", recorded)
+    body = {**BASE, "parameter": "touchdown_angle", "high": 75.0}
+    holders = [
+        threading.Thread(
+            target=httpx.post,
+            args=(f"{base_url}/api/branches",),
+            kwargs={"json": {**body, "low": 50.0 + k}, "timeout": 120},
+        )
+        for k in range(L.ANALYSIS_THREADS)
+    ]
+    try:
+        for t in holders:
+            t.start()
+        for _ in holders:
+            assert entered.acquire(timeout=60), "an analysis never started"
+        with pytest.raises(httpx.ReadTimeout):
+            httpx.post(f"{base_url}/api/branches", json={**body, "low": 49.0}, timeout=1.0)
+        time.sleep(5 * L.DISCONNECT_POLL_SECONDS)  # the server notices
+    finally:
+        release.set()
+        for t in holders:
+            t.join(120)
+    r = httpx.post(f"{base_url}/api/branches", json={**body, "low": 48.0}, timeout=120)
+    assert r.status_code == 200
+    assert 49.0 not in started and 48.0 in started, started

@@ -72,6 +72,8 @@ ANALYSIS_THREADS = max(1, (os.cpu_count() or 1) - 1)
 #: analyses of one client (one address) queued or running at once (429 beyond); the threads take
 #: turns between clients (`fair`), so one client's backlog does not delay another's analyses
 MAX_ANALYSES_PER_CLIENT = 64
+#: s between checks, while an analysis waits, that its client is still connected
+DISCONNECT_POLL_SECONDS = 0.2
 CACHE_MAX_ENTRIES = 256  # recent simulations kept, keyed by their exact parameters
 CACHE_MAX_BYTES = 64 * 1024**2  # bytes the simulation cache holds (every array's buffer counted)
 GAIT_CACHE_MAX_BYTES = 8 * 1024**2  # encoded /api/gaits answers kept

@@ -52,12 +52,18 @@ class Runtime:
     async def analyse(self, request: Request, fn: Callable[..., T], *args: Any) -> T:
         """fn(*args) on an analysis thread (a gait search, branches, robustness: up to seconds),
         in the turn of the client that sent `request` (its address); 429 if that client has
-        `MAX_ANALYSES_PER_CLIENT` analyses queued or running already."""
+        `MAX_ANALYSES_PER_CLIENT` analyses queued or running already. If the client goes away
+        (a tab that moved on aborts its request) while the call still waits, it never runs."""
         try:
             future = self.analyses.submit(client_of(request), fn, *args)
         except ClientBusy as exc:
             raise HTTPException(429, str(exc)) from exc
-        return await asyncio.wrap_future(future)
+        answer = asyncio.wrap_future(future)
+        while not (await asyncio.wait({answer}, timeout=L.DISCONNECT_POLL_SECONDS))[0]:
+            if await request.is_disconnected():
+                future.cancel()  # still waiting: it never runs (running: its answer is dropped)
+                raise HTTPException(499, "the client went away")
+        return answer.result()
 
     def close(self) -> None:
         self.maps.shutdown()
