@@ -190,7 +190,6 @@ def main() -> None:
         print(f"   classes ({name}): " + ", ".join(
             f"{c} {k}" for c, k in zip(CLASSIFICATIONS, counts.tolist(), strict=True)))  # fmt: skip
     assert np.array_equal(m.spectral_radius, m_both.spectral_radius, equal_nan=True)
-    dask_map(m_both, angles, stiffnesses, workers)
     all_cells = [(float(angles[j]), float(stiffnesses[i])) for i in range(n) for j in range(n)]
     t_old, cpu_old, old = run_cells(compiled_cell, all_cells, workers)
     print(
@@ -240,6 +239,9 @@ def main() -> None:
     print(f"agreement: gait count equal in {same_n}/{ncell} cells; smallest spectral radius "
           f"differs by at most {diff:.1e} where both found gaits; the map has at least the "
           f"compiled search's gaits in {same_map}/{ncell} cells")  # fmt: skip
+    # last: the Dask worker processes, reaped after the cluster closes, would count in the CPU
+    # seconds (os.times' children) of whatever ran next
+    dask_map(m_both, angles, stiffnesses, workers)
     print(f"load average at end: {os.getloadavg()[0]:.2f}")
 
 

@@ -6,8 +6,9 @@ worker processes, then for each size N x M (touchdown angle 60-80 deg x stiffnes
 810 J, walking and running, the dashboard's request) POSTs `/api/stability-maps`, polls it every
 50 ms as the page does (200 ms there) and reports the wall time from POST to "finished", the cells
 per second, and the ratio to the baseline measured in the same run: the dashboard's previous
-default grid (21 x 26). Each size also gets its coarse grid (ceil(N/4) x ceil(M/4), the page's
-first picture). Every request differs, so no job is reused.
+default grid (21 x 26). Each size also gets its coarse grid, the page's first picture
+(`coarse_grid`, as `coarseRequest` in webui/stability.js: at most 1/4 of the cells along each
+axis and about 150 cells in all). Every request differs, so no job is reused.
 
     .venv/bin/python benchmarks/bench_map_sizes.py [--sizes 21x26,41x51,61x76,81x101,101x126]
 """
@@ -57,6 +58,15 @@ def map_seconds(base: str, body: dict) -> float:
     return time.perf_counter() - t0
 
 
+def coarse_grid(nx: int, ny: int) -> tuple[int, int] | None:
+    """The page's first, coarse grid of an nx x ny map (webui/stability.js `coarseRequest`:
+    COARSE_FACTOR 4, COARSE_CELLS 150, COARSE_MIN_CELLS 150); None below 150 cells."""
+    if nx * ny < 150:
+        return None
+    factor = max(4, math.ceil(math.sqrt(nx * ny / 150)))
+    return max(2, math.ceil(nx / factor)), max(2, math.ceil(ny / factor))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", default="21x26,41x51,61x76,81x101,101x126")
@@ -76,7 +86,12 @@ def main() -> None:
         for n, (nx, ny) in enumerate(sizes, start=1):
             e = energy + 0.01 * n  # a request of its own (no job reuse), the same physics
             s = map_seconds(base, request(nx, ny, e))
-            cx, cy = math.ceil(nx / 4), math.ceil(ny / 4)
+            coarse = coarse_grid(nx, ny)
+            if coarse is None:
+                print(f"{nx:>4} x {ny:<4} {nx * ny:>6} {s:>7.2f} {nx * ny / s:>8.0f} "
+                      f"{s / base_s:>10.2f}  (no coarse picture)")  # fmt: skip
+                continue
+            cx, cy = coarse
             c = map_seconds(base, request(cx, cy, e + 0.001))
             print(f"{nx:>4} x {ny:<4} {nx * ny:>6} {s:>7.2f} {nx * ny / s:>8.0f} "
                   f"{s / base_s:>10.2f} {cx:>3} x {cy:<3} {c:>8.2f}")  # fmt: skip
