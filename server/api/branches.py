@@ -14,8 +14,8 @@ from walker_core import WalkerParams
 from walker_core.continuation import branches_along
 
 from .encoding import ORJSONResponse, dumps
-from .errors import ANALYSES_BUSY, VALIDATION_ERRORS
-from .runtime import Runtime, runtime
+from .errors import VALIDATION_ERRORS
+from .runtime import ANALYSES_BUSY, Runtime, runtime
 from .schemas import BranchesRequest, BranchesResponse
 
 router = APIRouter(prefix="/api", default_response_class=ORJSONResponse)

@@ -29,12 +29,6 @@ VALIDATION_ERRORS = {
     422: {"model": ErrorResponse, "description": "A field is missing, malformed or out of range."},
 }
 
-#: 429 of a route that runs an analysis (`Runtime.analyse`)
-ANALYSES_BUSY = {
-    429: {"model": ErrorResponse, "description": "This client already has "
-          "`MAX_ANALYSES_PER_CLIENT` analyses queued or running."},
-}  # fmt: skip
-
 #: 503 of a route whose large answers count against the bytes-in-flight budget (`flow`)
 BUSY = {
     503: {"model": ErrorResponse, "description": "Too many large answers being sent to other "

@@ -15,8 +15,8 @@ from walker_core import WalkerParams, simulate
 
 from . import limits as L
 from .encoding import ORJSONResponse, dumps
-from .errors import ANALYSES_BUSY, VALIDATION_ERRORS
-from .runtime import Runtime, runtime
+from .errors import VALIDATION_ERRORS
+from .runtime import ANALYSES_BUSY, Runtime, runtime
 from .schemas import GaitsRequest, GaitsResponse
 
 router = APIRouter(prefix="/api", default_response_class=ORJSONResponse)

@@ -13,8 +13,8 @@ import walker_core
 from walker_core import WalkerParams
 
 from .encoding import ORJSONResponse, dumps
-from .errors import ANALYSES_BUSY, VALIDATION_ERRORS
-from .runtime import Runtime, runtime
+from .errors import VALIDATION_ERRORS
+from .runtime import ANALYSES_BUSY, Runtime, runtime
 from .schemas.robustness import RobustnessRequest, RobustnessResponse
 
 router = APIRouter(prefix="/api", default_response_class=ORJSONResponse)

@@ -25,8 +25,15 @@ from .cache import LRUCache, held_bytes
 from .fair import ClientBusy, FairPool
 from .flow import ResponseBudget
 from .jobs import SHARED_DIR_ENV, MapJobs
+from .schemas import ErrorResponse
 
 T = TypeVar("T")
+
+#: 429 of a route that runs an analysis (`Runtime.analyse`), for its OpenAPI `responses`
+ANALYSES_BUSY = {
+    429: {"model": ErrorResponse, "description": "This client already has "
+          "`MAX_ANALYSES_PER_CLIENT` analyses queued or running."},
+}  # fmt: skip
 
 
 class Runtime:

@@ -19,8 +19,7 @@ from .. import figures
 from ..api import limits as L
 from ..api.branches import cached_branches
 from ..api.encoding import dumps
-from ..api.errors import ANALYSES_BUSY
-from ..api.runtime import Runtime, runtime
+from ..api.runtime import ANALYSES_BUSY, Runtime, runtime
 from ..api.schemas import BranchesRequest, ErrorResponse
 
 Marker = Annotated[

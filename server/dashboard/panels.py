@@ -23,8 +23,7 @@ from walker_core import WalkerParams, find_gaits, gait_of
 from .. import figures
 from ..api import limits as L
 from ..api.encoding import ORJSONResponse
-from ..api.errors import ANALYSES_BUSY
-from ..api.runtime import runtime
+from ..api.runtime import ANALYSES_BUSY, runtime
 from ..api.schemas import ErrorResponse, SimulateRequest, StabilityMapResult
 from ..api.simulate import run_simulation
 from . import scene
